@@ -38,7 +38,7 @@ class ControlGroup:
 
 # Serial on purpose: a frame is ~1 ms of memory-bound work, and on 2 shared cores a parallel loop
 # waits for a descheduled thread far more often than it gains.
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _affine_csr(indptr, indices, data, rest, dq, out):
     """out = rest + M @ dq for a CSR matrix M, row by row."""
     for i in range(rest.shape[0]):

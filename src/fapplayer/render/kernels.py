@@ -23,7 +23,7 @@ def vertex_faces(faces: np.ndarray, n_vertices: int) -> tuple[np.ndarray, np.nda
     return pointer, order // 3
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def vertex_normals(vertices, faces, pointer, incident, face_normals, out):
     """Area-weighted unit vertex normals into `out` (n, 3); isolated vertices get +z.
 
@@ -57,7 +57,7 @@ def vertex_normals(vertices, faces, pointer, incident, face_normals, out):
     return out
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def shade_into(vertices, normals, vertex_index, origin, camera, directions, intensities, albedo,
                ambient_sky, ambient_ground, wrap, specular, shininess, encode, out, color_column):
     """Fill `out` (r, k) float32: columns 0-2 the render vertex positions minus `origin`,
