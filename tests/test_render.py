@@ -102,6 +102,27 @@ def test_unchanged_parts_are_not_resent():
         assert np.array_equal(second, third)
 
 
+def test_a_frame_where_nothing_moved_is_not_drawn_again():
+    face = face_of([ball("a", (-1.2, 0, 0)), ball("b", (1.2, 0, 0), color=(0.2, 0.8, 0.2, 1))])
+    with Renderer(face, SIZE, background=BACKGROUND) as r:
+        drawn = r.render()
+        first = drawn.copy()
+        same = r.render({"a": face.parts["a"].vertices})  # given, but where it already was
+        assert (r.frames_rendered, r.frames_drawn) == (2, 1)
+        assert np.array_equal(first, same)
+        drawn[:] = 0  # the caller owns the arrays: the next repeat is unharmed
+        same[:] = 0
+        assert np.array_equal(r.render(), first)
+        moved = r.render({"b": face.parts["b"].vertices + (0, 0.5, 0)})
+        assert r.frames_drawn == 2 and not np.array_equal(moved, first)
+        # A prepared frame with a change is drawn, one without is not.
+        back = r.prepare({"b": face.parts["b"].vertices})
+        assert list(back.buffers) == ["b"]
+        assert np.array_equal(r.render(back), first) and r.frames_drawn == 3
+        r.render(r.prepare({"b": face.parts["b"].vertices}))
+        assert r.frames_drawn == 3
+
+
 def test_wrong_part_name_or_shape_is_an_error(ball_renderer):
     r, face = ball_renderer
     with pytest.raises(ValueError, match="unknown part"):

@@ -1,9 +1,9 @@
 """The player: stream + face -> Animator -> Renderer -> writer; and picture sheets.
 
 Usable from Python (`play`, `expression_cells`/`viseme_cells`/`sweep_cells`/`stream_cells` +
-`render_sheet`) and behind `fapplayer play` / `sheet`. Three things overlap: the Animator runs
-one frame ahead in a thread (its sparse DFFD product releases the GIL), rendering runs in the
-calling thread, and encoding in the writer's thread and ffmpeg's process.
+`render_sheet`) and behind `fapplayer play` / `sheet`. Three things overlap: the Animator and the
+renderer's vertex shading run ahead in a thread (their compiled loops release the GIL), drawing
+runs in the calling thread, and encoding in the writer's thread and ffmpeg's process.
 """
 from __future__ import annotations
 
@@ -32,12 +32,13 @@ class PlayResult:
 
     output: Path
     frames_rendered: int
+    frames_drawn: int  # of the frames rendered, those drawn by GL (the others repeat a picture: nothing moved)
     frames_written: int
     fps: float
     wall_seconds: float  # everything: reading, face set-up, frames, finishing the file
     loop_seconds: float  # from the first frame to the finished file
     deform_seconds: float  # Animator: FAP values -> vertices (in its own thread, overlapped)
-    update_seconds: float  # normals and vertex interleaving for the GPU
+    update_seconds: float  # normals, lighting and vertex buffers for the GPU (in the pose thread, overlapped)
     upload_seconds: float  # glBufferSubData of changed parts
     render_seconds: float  # drawing (pyrender's pass, without upload and read-back)
     readback_seconds: float  # pixels back from the GPU
@@ -71,17 +72,19 @@ def load_stream(stream):
 
 
 class PosesAhead:
-    """Iterate (parts, count) for the frames to show, posed one frame ahead in a thread.
+    """Iterate (prepared frame, count) for the frames to show, posed and shaded ahead in a thread.
 
-    Each item's parts are copies (the Animator reuses its buffers). `deform_seconds` is the
-    Animator's time, spent alongside the renderer's.
+    The thread runs the Animator and the renderer's CPU half (`Renderer.prepare`: normals,
+    lighting, vertex buffers), whose compiled loops release the GIL; the calling thread only
+    draws. `deform_seconds` is the Animator's time, spent alongside the drawing.
     """
 
-    def __init__(self, animator, stream, counts: np.ndarray, ahead: int = 2):
+    def __init__(self, animator, renderer, stream, counts: np.ndarray, ahead: int = 2):
         self.deform_seconds = 0.0
         self._queue: queue.Queue = queue.Queue(maxsize=ahead)
         self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, args=(animator, stream, counts), name="poses", daemon=True)
+        self._thread = threading.Thread(target=self._run, args=(animator, renderer, stream, counts), name="poses",
+                                        daemon=True)
         self._thread.start()
 
     def _put(self, item) -> bool:
@@ -93,15 +96,14 @@ class PosesAhead:
                 continue
         return False
 
-    def _run(self, animator, stream, counts) -> None:
+    def _run(self, animator, renderer, stream, counts) -> None:
         try:
             frames = animator.frames(stream)
             for count in counts:
                 t0 = time.perf_counter()
                 pose = next(frames)
-                parts = {name: v.copy() for name, v in pose.parts.items()} if count else None
                 self.deform_seconds += time.perf_counter() - t0
-                if count and not self._put((parts, int(count))):
+                if count and not self._put((renderer.prepare(pose.parts), int(count))):
                     return
         except BaseException as exc:  # noqa: BLE001 - re-raised in the consuming thread
             self._put(exc)
@@ -156,17 +158,17 @@ def play(
         with Renderer(face, size, view=view, background=background, backend=backend) as renderer:
             t_loop = time.perf_counter()
             # Frames that fall between two output frames (count 0) are posed but never drawn.
-            poses = PosesAhead(animator, stream, counts)
+            poses = PosesAhead(animator, renderer, stream, counts)
             try:
-                for parts, count in poses:
-                    writer.write(renderer.render(parts), count)
+                for frame, count in poses:
+                    writer.write(renderer.render(frame), count)
                     bar.update(renderer.frames_rendered)
             finally:
                 poses.close()
                 bar.close()
             deform = poses.deform_seconds
             upload, readback = renderer.upload_seconds, renderer.readback_seconds
-            stats = dict(frames_rendered=renderer.frames_rendered, update_seconds=renderer.update_seconds,
+            stats = dict(frames_rendered=renderer.frames_rendered, frames_drawn=renderer.frames_drawn, update_seconds=renderer.update_seconds,
                          upload_seconds=upload, render_seconds=renderer.render_seconds - upload - readback,
                          readback_seconds=readback)
     return PlayResult(

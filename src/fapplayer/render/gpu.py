@@ -4,8 +4,8 @@ This module imports pyrender, which binds PyOpenGL's platform: the backend is ch
 
 pyrender uploads a primitive's vertex data once, when the primitive enters a GL context, into one
 interleaved buffer (positions, texture coordinates, colours); assigning `primitive.positions`
-afterwards changes only the Python copy. `StreamedPrimitive` keeps its own interleaved array,
-and when it has changed re-sends just that buffer with glBufferSubData at the moment pyrender
+afterwards changes only the Python copy. `StreamedPrimitive` is given each new interleaved array
+(made by shading.py) and re-sends just that buffer with glBufferSubData at the moment pyrender
 binds the primitive for drawing (the context is current then). The index buffer, the vertex array
 object and the textures stay resident.
 """
@@ -39,12 +39,11 @@ from OpenGL.GL import (  # noqa: E402
 )
 
 from ..face.model import FacePart  # noqa: E402
-from .kernels import vertex_faces, vertex_normals  # noqa: E402
-from .lighting import ROLE_FINISH, ThreePointLighting, srgb_to_linear  # noqa: E402
+from .shading import PartShading  # noqa: E402
 
 
 class StreamedPrimitive(pyrender.Primitive):
-    """A triangle primitive whose interleaved vertex buffer is re-sent when `mark_changed()`."""
+    """A triangle primitive whose interleaved vertex buffer is re-sent when given a new one (`send`)."""
 
     def __init__(self, interleaved: np.ndarray, has_uv: bool, **kwargs):
         self.interleaved = interleaved  # (r, 7 or 9) float32: position[, uv], rgba
@@ -57,8 +56,9 @@ class StreamedPrimitive(pyrender.Primitive):
         self._changed = False
         self.upload_seconds = 0.0  # time spent in glBufferSubData, for the benchmark's split
 
-    def mark_changed(self) -> None:
-        """Send `interleaved` to the GPU before the next draw."""
+    def send(self, interleaved: np.ndarray) -> None:
+        """Send this buffer (same layout, never written afterwards) to the GPU before the next draw."""
+        self.interleaved = interleaved
         self._changed = True
 
     def _add_to_context(self):
@@ -143,64 +143,24 @@ def far_to_near(faces: np.ndarray, positions: np.ndarray, camera_position: np.nd
 
 
 class GpuPart:
-    """One FacePart on the GPU: its render-vertex split, normals, lighting and streamed primitive."""
+    """One FacePart on the GPU: its streamed primitive, material and texture (the buffer comes from PartShading)."""
 
-    def __init__(self, part: FacePart, lighting: ThreePointLighting):
-        arrays = part.render_arrays()
+    def __init__(self, part: FacePart, shading: PartShading):
         texture, has_alpha = texture_of(part)
-        color = np.asarray(part.color, float)
-        alpha = float(color[3]) if len(color) > 3 else 1.0
-        blend = has_alpha or alpha < 1.0
+        blend = has_alpha or shading.alpha < 1.0
         self.name = part.name
-        self.lighting = lighting
-        self.finish = ROLE_FINISH.get(part.role, ROLE_FINISH["other"])
-        self.textured = texture is not None and arrays.uv is not None
-        self.albedo = np.ones(3) if self.textured else srgb_to_linear(color[:3])
-        # The node sits at the part's centre: pyrender draws blended parts far to near by node
-        # position, so the parts need distinct, meaningful positions.
-        self.origin = part.vertices.mean(axis=0) if len(part.vertices) else np.zeros(3)
-        self.n_vertices = len(part.vertices)
-        self.vertex_index = np.asarray(arrays.vertex_index, dtype=np.int64)
-        self.faces = np.ascontiguousarray(part.faces, dtype=np.int64)
-        self.pointer, self.incident = vertex_faces(self.faces, self.n_vertices)
-        self.face_normals = np.zeros((len(self.faces), 3))
-        self.normals = np.zeros((self.n_vertices, 3))
-        width = 3 + (2 if self.textured else 0) + 4
-        self.interleaved = np.zeros((len(self.vertex_index), width), dtype=np.float32)
-        if self.textured:
-            self.interleaved[:, 3:5] = arrays.uv
-        self.interleaved[:, -1] = alpha
-        self.last = None  # the positions last sent, to skip parts that did not move
-        self._fill(part.vertices)
-        faces = np.asarray(arrays.faces, dtype=np.int64)
+        self.origin = shading.origin
+        faces = np.asarray(part.render_arrays().faces, dtype=np.int64)
         if blend:
-            faces = far_to_near(faces, part.vertices[self.vertex_index], lighting.camera_position)
-        material = part_material(part, texture if self.textured else None, blend)
-        self.primitive = StreamedPrimitive(self.interleaved, self.textured, indices=faces.astype(np.uint32), material=material)
+            faces = far_to_near(faces, part.vertices[shading.vertex_index], shading.lighting.camera_position)
+        material = part_material(part, texture if shading.textured else None, blend)
+        self.primitive = StreamedPrimitive(shading.neutral, shading.textured, indices=faces.astype(np.uint32),
+                                           material=material)
         self.mesh = pyrender.Mesh([self.primitive], name=part.name)
 
-    def _fill(self, vertices: np.ndarray) -> None:
-        # Normals are computed on the unsplit mesh so uv seams do not show as creases.
-        vertices = np.ascontiguousarray(vertices, dtype=np.float64)
-        vertex_normals(vertices, self.faces, self.pointer, self.incident, self.face_normals, self.normals)
-        color_column = self.interleaved.shape[1] - 4
-        self.lighting.shade_into(vertices, self.normals, self.vertex_index, self.origin, self.albedo, self.finish,
-                                 self.interleaved, color_column)
-        if self.last is None:
-            self.last = vertices.copy()
-        else:
-            np.copyto(self.last, vertices)
-
-    def update(self, vertices: np.ndarray) -> bool:
-        """Take new positions (n, 3); returns False (and sends nothing) if they did not change."""
-        v = np.asarray(vertices, dtype=np.float64)
-        if v.shape != (self.n_vertices, 3):
-            raise ValueError(f"part {self.name!r}: expected ({self.n_vertices}, 3) positions, got {v.shape}")
-        if np.array_equal(v, self.last):
-            return False
-        self._fill(v)
-        self.primitive.mark_changed()
-        return True
+    def show(self, interleaved: np.ndarray) -> None:
+        """Draw the next frames with this vertex buffer (from the part's PartShading)."""
+        self.primitive.send(interleaved)
 
 
 class TimedRenderer(pyrender.Renderer):

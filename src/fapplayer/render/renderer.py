@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Mapping
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -11,6 +12,7 @@ from ..face.model import FaceModel
 from .backend import backend_module, select_backend
 from .camera import FIELD_OF_VIEW, VIEWS, frame_points, three_point_lights
 from .lighting import ThreePointLighting
+from .shading import PartShading
 
 DEFAULT_BACKGROUND = (0.93, 0.93, 0.92)  # a light studio grey
 CHIN_MARGIN = 0.04  # share of the feature points' height kept below the chin
@@ -31,6 +33,14 @@ def framing_points(face: FaceModel) -> np.ndarray:
         return allv
     chin = fps[:, 1].min() - CHIN_MARGIN * np.ptp(fps[:, 1])
     return np.concatenate([fps, allv[allv[:, 1] >= chin]])
+
+
+@dataclass
+class PreparedFrame:
+    """Vertex buffers of the parts that changed in one frame (`Renderer.prepare`), and the time it took."""
+
+    buffers: dict[str, np.ndarray]
+    seconds: float
 
 
 class Renderer:
@@ -54,9 +64,12 @@ class Renderer:
         self.size = (width, height)
         self.view = view
         self.background = tuple(float(c) for c in background[:3])
-        self.frames_rendered = 0
+        self.frames_rendered = 0  # pictures returned by render()
+        self.frames_drawn = 0  # of those, drawn by GL (the rest repeat the last, nothing having moved)
+        self._last_color: np.ndarray | None = None
+        self._moved = False  # a part was given new positions since the last draw
         self.render_seconds = 0.0  # pyrender's render call, including upload and read-back
-        self.update_seconds = 0.0  # normals and interleaving of changed parts, on the CPU
+        self.update_seconds = 0.0  # normals, lighting and interleaving of changed parts (prepare), on the CPU
 
         import pyrender  # only now: select_backend() has set PYOPENGL_PLATFORM
 
@@ -68,7 +81,8 @@ class Renderer:
         pose, distance = frame_points(framing_points(face), view, width / height)
         lights = [(direction, intensity) for _, direction, intensity in three_point_lights(pose)]
         self.lighting = ThreePointLighting(pose[:3, 3], lights)
-        self.parts = {name: GpuPart(part, self.lighting) for name, part in face.parts.items()}
+        self._shading = {name: PartShading(part, self.lighting) for name, part in face.parts.items()}
+        self.parts = {name: GpuPart(part, self._shading[name]) for name, part in face.parts.items()}
         self.scene = pyrender.Scene(bg_color=(*self.background, 1.0))
         for gpu_part in self.parts.values():
             node_pose = np.eye(4)
@@ -110,31 +124,52 @@ class Renderer:
         """Time spent reading rendered pixels back from the GPU."""
         return 0.0 if self._gl is None else self._gl.readback_seconds
 
-    def update(self, parts: Mapping[str, np.ndarray] | None) -> list[str]:
-        """Take new positions for some parts; returns the names of those that changed."""
-        changed = []
-        for name, vertices in (parts or {}).items():
-            if name not in self.parts:
-                raise ValueError(f"unknown part {name!r}: the face has {', '.join(self.parts)}")
-            if self.parts[name].update(vertices):
-                changed.append(name)
-        return changed
+    def prepare(self, parts: Mapping[str, np.ndarray] | None) -> PreparedFrame:
+        """Shade new positions for some parts into vertex buffers, without touching GL.
 
-    def render(self, parts: Mapping[str, np.ndarray] | None = None) -> np.ndarray:
+        May run in another thread than `render` (one preparing thread at a time), as long as
+        the prepared frames are rendered in the order they were prepared.
+        """
+        t0 = time.perf_counter()
+        buffers = {}
+        for name, vertices in (parts or {}).items():
+            if name not in self._shading:
+                raise ValueError(f"unknown part {name!r}: the face has {', '.join(self._shading)}")
+            buffer = self._shading[name].shade(vertices)
+            if buffer is not None:
+                buffers[name] = buffer
+        return PreparedFrame(buffers, time.perf_counter() - t0)
+
+    def update(self, parts: Mapping[str, np.ndarray] | PreparedFrame | None) -> list[str]:
+        """Take new positions (or a prepared frame) for some parts; returns the names of those that changed."""
+        frame = parts if isinstance(parts, PreparedFrame) else self.prepare(parts)
+        self.update_seconds += frame.seconds
+        for name, buffer in frame.buffers.items():
+            self.parts[name].show(buffer)
+            self._moved = True
+        return list(frame.buffers)
+
+    def render(self, parts: Mapping[str, np.ndarray] | PreparedFrame | None = None) -> np.ndarray:
         """Draw the face with `parts` deformed (others as last given, neutral at first); a new array each call."""
         if self._gl is None:
             raise BackendError("the renderer is closed")
-        t0 = time.perf_counter()
         self.update(parts)
-        self.update_seconds += time.perf_counter() - t0
-        t0 = time.perf_counter()
-        try:
-            color = self._draw()
-        except Exception as exc:
-            raise BackendError(f"rendering frame {self.frames_rendered} failed: {type(exc).__name__}: {exc}") from None
-        self.render_seconds += time.perf_counter() - t0
-        image = np.ascontiguousarray(color[..., :3])
-        self._check_drawn(image)
+        if self._moved or self._last_color is None:
+            t0 = time.perf_counter()
+            try:
+                color = self._draw()
+            except Exception as exc:
+                raise BackendError(f"rendering frame {self.frames_rendered} failed: {type(exc).__name__}: {exc}") from None
+            self.render_seconds += time.perf_counter() - t0
+            image = np.ascontiguousarray(color[..., :3])
+            self._check_drawn(image)
+            self._last_color = color  # the read-back buffer itself, which no caller holds
+            self._moved = False
+            self.frames_drawn += 1
+        else:
+            # Nothing moved since the last draw, and the camera, lights and scene are fixed: the
+            # same picture (streams hold still between expressions, during pauses in speech).
+            image = np.ascontiguousarray(self._last_color[..., :3])
         self.frames_rendered += 1
         return image
 
@@ -149,7 +184,10 @@ class Renderer:
 
     def _check_drawn(self, image: np.ndarray) -> None:
         """A frame of pure background means the GL backend failed: never pass it on silently."""
-        sample = image[::4, ::4].astype(np.int16)
+        # About 5000 pixels evenly spread tell a face from an empty frame at any size, for a
+        # fraction of a millisecond (this runs on every frame, in the drawing thread).
+        step = max(1, int(np.sqrt(image.shape[0] * image.shape[1] / 5000)))
+        sample = image[::step, ::step].astype(np.int16)
         drawn = np.abs(sample - self._bg_u8).max(axis=2) > 12
         if drawn.mean() < MIN_DRAWN_SHARE:
             raise BackendError(
