@@ -27,6 +27,15 @@ QUEUE_FRAMES = 4  # enough to ride over an encoder hiccup, small enough to stay 
 H264_OPTIONS = ["-preset", "veryfast", "-crf", "18", "-movflags", "+faststart"]
 
 
+def x264_threads() -> int:
+    """Encoder threads: half the cores, since the software rasteriser needs the other half.
+
+    x264's default (1.5 per core) on 2 cores wakes three frame threads that keep preempting the
+    rasteriser's; at these sizes one thread encodes many times faster than frames are drawn.
+    """
+    return max(1, (os.cpu_count() or 2) // 2)
+
+
 class OutputError(FapplayerError):
     """A video or image file could not be written."""
 
@@ -211,7 +220,7 @@ class Mp4Writer(FrameWriter):
         rate = Fraction(self.fps).limit_denominator(1001)
         cmd = [get_ffmpeg_exe(), "-y", "-v", "error", "-f", "rawvideo", "-pix_fmt", "rgb24",
                "-s", f"{self.size[0]}x{self.size[1]}", "-r", str(rate), "-i", "-", "-an",
-               "-c:v", "libx264", "-pix_fmt", "yuv420p", *H264_OPTIONS, str(self._tmp)]
+               "-c:v", "libx264", "-pix_fmt", "yuv420p", *H264_OPTIONS, "-threads", str(x264_threads()), str(self._tmp)]
         self._stderr = tempfile.TemporaryFile()
         # ffmpeg runs niced: on a CPU-only machine it shares the cores with the software
         # rasteriser, and should fill the gaps in its work rather than slow it down.
