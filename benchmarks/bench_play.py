@@ -1,15 +1,25 @@
 """End-to-end `play` against a bare pyrender loop, in the same run (run by hand).
 
-    .venv/bin/python benchmarks/bench_play.py [--size 640x480] [--frames N] [--face MESH --fdp FDP] [--rounds 2]
+    .venv/bin/python benchmarks/bench_play.py [--size 640x480] [--frames N] [--face MESH --fdp FDP] [--rounds 9]
 
 The bare loop renders the same meshes (same vertices, vertex colours, textures, blending,
 camera) at the same size with the same flags (FLAT: the Renderer lights vertices itself, see
-fapplayer/render/lighting.py) through pyrender's OffscreenRenderer, with nothing deformed, lit,
-uploaded or encoded. `play` renders the project's expression demonstration stream to
-an mp4 with everything (FAP values -> DFFD -> normals -> upload -> render -> read-back -> H.264).
-Rounds pair the two back to back, so that load from other processes on the (shared) machine
-hits both alike; the ratio reported is the median of the rounds' ratios. Prints frames/s of
-both, their ratio (target >= 0.9), and the per-stage split of `play` (median round).
+fapplayer/render/lighting.py) through pyrender's Renderer, with nothing deformed, lit, uploaded
+or encoded, and reads back the colour buffer. pyrender's OffscreenRenderer also resolves, reads
+and linearises the depth buffer, which a video does not need and `play` does not do: as a
+baseline it would flatter `play` by a few ms a frame, so the baseline reads colour only, with
+the same read-back as `play`. (The OffscreenRenderer's own rate is printed too, from round 1.)
+
+`play` reads a .fap file and writes an mp4 with everything (parse -> FAP values -> DFFD -> normals and light -> upload -> render ->
+read-back -> H.264); its frame rate is taken over the frame loop, from the first frame to the
+finished file (set-up, that is loading the face, its DFFD weights and the GL context, is
+printed apart). The stream is the project's expression demonstration stream with its held frames
+cut out, so that every frame moves and is drawn: the ratio is the per-frame overhead. The demo
+stream as it is (where `play` does not redraw the 44 % of frames that hold still) is timed
+too. On a shared machine the speed of both drifts by ±15 % within seconds, so rounds
+pair the two back to back in alternating order (ABBA) and the ratio reported is the median of
+the rounds' ratios. Prints frames/s of both, their ratio (target >= 0.9), and the per-stage
+split of `play` (median round).
 """
 from __future__ import annotations
 
@@ -26,6 +36,7 @@ sys.path.insert(0, str(ROOT / "src"))
 
 from fapplayer.player import load_face_arg, parse_size, play  # noqa: E402
 from fapplayer.render import select_backend  # noqa: E402
+from fapplayer.stream import write_fap  # noqa: E402
 
 
 def bare_scene(face, size):
@@ -56,35 +67,51 @@ def bare_scene(face, size):
     return scene
 
 
-def bare_loop(face, size, frames: int) -> float:
+def bare_loop(face, size, frames: int, colour_only: bool = True) -> float:
     """Frames per second of pyrender alone rendering the face's scene `frames` times."""
     import pyrender
 
-    FLAGS = pyrender.RenderFlags.FLAT  # what fapplayer.render.Renderer draws with (vertex-lit colours)
+    from fapplayer.render.backend import backend_module
+    from fapplayer.render.gpu import TimedRenderer
+
+    # What fapplayer.render.Renderer draws with: vertex-lit colours, into pyrender's offscreen framebuffers.
+    flags = pyrender.RenderFlags.FLAT | pyrender.RenderFlags.OFFSCREEN
     scene = bare_scene(face, size)
-    renderer = pyrender.OffscreenRenderer(*size)
+    platform = backend_module("egl").create_platform(*size)
+    platform.init_context()
+    platform.make_current()
+    renderer = TimedRenderer(*size) if colour_only else pyrender.Renderer(*size)
     try:
         for _ in range(3):  # shaders compiled, buffers and textures resident
-            renderer.render(scene, FLAGS)
+            renderer.render(scene, flags)
         t0 = time.perf_counter()
         for _ in range(frames):
-            renderer.render(scene, FLAGS)
+            renderer.render(scene, flags)
         return frames / (time.perf_counter() - t0)
     finally:
         renderer.delete()
+        platform.delete_context()
 
 
-def demo_stream(frames: int | None):
-    """The demonstration stream of the six expressions (optionally cut or looped to `frames`)."""
+def demo_stream(frames: int | None, moving_only: bool = False):
+    """The demonstration stream of the six expressions (optionally cut or looped to `frames`).
+
+    `moving_only` keeps only the frames whose values differ from the frame before (the stream
+    holds each expression for a while), so that every frame has to be drawn anew.
+    """
     from fapplayer.demostreams import expression_stream
     from fapplayer.stream import FapStream
 
     s = expression_stream()
-    if frames is None or frames == s.n_frames:
-        return s
-    idx = np.arange(frames) % s.n_frames
-    high = {k: v[idx] for k, v in s.highlevel.items()}
-    return FapStream.from_values(s.values[idx], mask=s.mask[idx], fps=s.fps, name=s.name, highlevel=high)
+    values, high = s.held_values(), s.held_highlevel()
+    keep = np.arange(s.n_frames)
+    if moving_only:
+        key = np.column_stack([values, *high.values()])
+        keep = np.flatnonzero(np.r_[True, np.any(key[1:] != key[:-1], axis=1)])
+    idx = keep[np.arange(frames if frames else len(keep)) % len(keep)]
+    sent = np.broadcast_to(s.mask.any(axis=0), (len(idx), s.mask.shape[1]))
+    return FapStream.from_values(values[idx], mask=sent, fps=s.fps, name=s.name,
+                                 highlevel={k: v[idx] for k, v in high.items()})
 
 
 def main() -> int:
@@ -93,7 +120,7 @@ def main() -> int:
     ap.add_argument("--frames", type=int, default=150, help="stream frames per round (default 150)")
     ap.add_argument("--face")
     ap.add_argument("--fdp")
-    ap.add_argument("--rounds", type=int, default=5)
+    ap.add_argument("--rounds", type=int, default=9)
     args = ap.parse_args()
     size = parse_size(args.size)
     select_backend("egl")
@@ -101,33 +128,52 @@ def main() -> int:
     face = load_face_arg(args.face, args.fdp)
     n_vertices = sum(len(p.vertices) for p in face.parts.values())
     n_triangles = sum(len(p.faces) for p in face.parts.values())
-    stream = demo_stream(args.frames)
+    stream = demo_stream(args.frames, moving_only=True)
+    demo = demo_stream(args.frames)
     print(f"face {face.name!r}: {len(face.parts)} parts, {n_vertices} vertices, {n_triangles} triangles "
-          f"(loaded in {time.perf_counter() - t0:.1f} s); stream {stream.n_frames} frames at {stream.fps:g} fps; "
+          f"(loaded in {time.perf_counter() - t0:.1f} s); streams of {stream.n_frames} frames at {stream.fps:g} fps; "
           f"{size[0]}x{size[1]}, EGL")
-    bare, runs = [], []
+    bare, runs, demo_runs = [], [], []
     with tempfile.TemporaryDirectory() as tmp:
+        moving_path, demo_path = Path(tmp) / "moving.fap", Path(tmp) / "expressions.fap"
+        write_fap(stream, moving_path)
+        write_fap(demo, demo_path)
+        shipped = bare_loop(face, size, stream.n_frames, colour_only=False)
         for k in range(args.rounds):
-            bare.append(bare_loop(face, size, stream.n_frames))
-            runs.append(play(stream, Path(tmp) / f"bench{k}.mp4", face=face, size=size, progress=False))
-            r = runs[-1]
+            for what in ("bare", "moving", "demo") if k % 2 == 0 else ("demo", "moving", "bare"):
+                if what == "bare":
+                    bare.append(bare_loop(face, size, stream.n_frames))
+                elif what == "moving":
+                    runs.append(play(moving_path, Path(tmp) / f"moving{k}.mp4", face=face, size=size, progress=False))
+                else:
+                    demo_runs.append(play(demo_path, Path(tmp) / f"demo{k}.mp4", face=face, size=size, progress=False))
+            r, d = runs[-1], demo_runs[-1]
             print(f"round {k + 1}: bare pyrender {bare[-1]:6.1f} frames/s   play {r.frames_per_second:6.1f} frames/s "
-                  f"(end to end with set-up {r.frames_rendered / r.wall_seconds:5.1f})")
+                  f"(end to end with set-up {r.frames_rendered / r.wall_seconds:5.1f})   "
+                  f"demo stream {d.frames_per_second:6.1f}", flush=True)
     ratios = [r.frames_per_second / b for r, b in zip(runs, bare)]
     k = int(np.argsort(ratios)[len(ratios) // 2])  # the median round
     best, bare_fps, ratio = runs[k], bare[k], ratios[k]
-    n = best.frames_rendered
+    n = best.frames_drawn
+    demo_ratio = float(np.median([d.frames_per_second / b for d, b in zip(demo_runs, bare)]))
     print()
+    print("Every frame of the benchmark stream moves (the demonstration stream's held frames cut out),")
+    print("so each is drawn: the ratio measures the per-frame overhead of play.")
     print(f"median round ({k + 1}); ratios of all rounds: {', '.join(f'{x:.2f}' for x in ratios)}")
-    print(f"bare pyrender loop : {bare_fps:7.1f} frames/s")
+    print(f"bare pyrender loop : {bare_fps:7.1f} frames/s  (reading colour; pyrender's OffscreenRenderer, "
+          f"reading colour and depth: {shipped:.1f} in round 1)")
     print(f"fapplayer play     : {best.frames_per_second:7.1f} frames/s  (mp4, H.264; {best.fps:g} fps stream: "
           f"{best.frames_per_second / best.fps:.2f}x real time; best round {max(r.frames_per_second for r in runs):.1f})")
     print(f"ratio play / bare  : {ratio:7.3f}  (target >= 0.9)")
+    print(f"demo stream as is  : {demo_ratio:7.3f}  (median ratio; {demo_runs[0].frames_rendered - demo_runs[0].frames_drawn} "
+          f"of its {demo_runs[0].frames_rendered} frames hold still and are not drawn again)")
+    print(f"play's set-up      : {best.wall_seconds - best.loop_seconds:7.2f} s  (parse, DFFD weights, GL context; "
+          f"the face was loaded once)")
     print()
     print("play, per frame (ms):")
-    print(f"  {'deform (Animator, one frame ahead in a thread)':46s} {1000 * best.deform_seconds / n:7.2f}")
+    print(f"  {'deform (Animator, in the pose thread)':46s} {1000 * best.deform_seconds / n:7.2f}")
+    print(f"  {'shade (normals, light, buffers; pose thread)':46s} {1000 * best.update_seconds / n:7.2f}")
     stages = [
-        ("update (normals, light, interleave changed)", best.update_seconds),
         ("upload (glBufferSubData)", best.upload_seconds),
         ("render (pyrender draw)", best.render_seconds),
         ("read-back (pixels from the GPU)", best.readback_seconds),
