@@ -168,9 +168,9 @@ def play(
                 bar.close()
             deform = poses.deform_seconds
             upload, readback = renderer.upload_seconds, renderer.readback_seconds
-            stats = dict(frames_rendered=renderer.frames_rendered, frames_drawn=renderer.frames_drawn, update_seconds=renderer.update_seconds,
-                         upload_seconds=upload, render_seconds=renderer.render_seconds - upload - readback,
-                         readback_seconds=readback)
+            stats = dict(frames_rendered=renderer.frames_rendered, frames_drawn=renderer.frames_drawn,
+                         update_seconds=renderer.update_seconds, upload_seconds=upload,
+                         render_seconds=renderer.render_seconds - upload - readback, readback_seconds=readback)
     return PlayResult(
         output=writer.path,
         frames_written=writer.frames_written,

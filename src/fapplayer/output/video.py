@@ -220,7 +220,8 @@ class Mp4Writer(FrameWriter):
         rate = Fraction(self.fps).limit_denominator(1001)
         cmd = [get_ffmpeg_exe(), "-y", "-v", "error", "-f", "rawvideo", "-pix_fmt", "rgb24",
                "-s", f"{self.size[0]}x{self.size[1]}", "-r", str(rate), "-i", "-", "-an",
-               "-c:v", "libx264", "-pix_fmt", "yuv420p", *H264_OPTIONS, "-threads", str(x264_threads()), str(self._tmp)]
+               "-c:v", "libx264", "-pix_fmt", "yuv420p", *H264_OPTIONS, "-threads", str(x264_threads()),
+               str(self._tmp)]
         self._stderr = tempfile.TemporaryFile()
         # ffmpeg runs niced: on a CPU-only machine it shares the cores with the software
         # rasteriser, and should fill the gaps in its work rather than slow it down.
