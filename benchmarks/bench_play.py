@@ -10,13 +10,13 @@ and linearises the depth buffer, which a video does not need and `play` does not
 baseline it would flatter `play` by a few ms a frame, so the baseline reads colour only, with
 the same read-back as `play`. (The OffscreenRenderer's own rate is printed too, from round 1.)
 
-`play` reads a .fap file and writes an mp4 with everything (parse -> FAP values -> DFFD -> normals and light -> upload -> render ->
-read-back -> H.264); its frame rate is taken over the frame loop, from the first frame to the
-finished file (set-up, that is loading the face, its DFFD weights and the GL context, is
-printed apart). The stream is the project's expression demonstration stream with its held frames
-cut out, so that every frame moves and is drawn: the ratio is the per-frame overhead. The demo
-stream as it is (where `play` does not redraw the 44 % of frames that hold still) is timed
-too. On a shared machine the speed of both drifts by ±15 % within seconds, so rounds
+`play` reads a .fap file and writes an mp4 with everything (parse -> FAP values -> DFFD ->
+normals and light -> upload -> render -> read-back -> H.264); its frame rate is taken over the
+frame loop, from the first frame to the finished file (set-up, that is the DFFD weights and the
+GL context, is printed apart). The stream is the project's expression demonstration stream with
+its held frames cut out, so that every frame moves and is drawn: the ratio is the per-frame
+overhead. The demo stream as it is (whose frames that hold still `play` does not draw again)
+is timed too. On a shared machine the speed of both drifts by ±15 % within seconds, so rounds
 pair the two back to back in alternating order (ABBA) and the ratio reported is the median of
 the rounds' ratios. Prints frames/s of both, their ratio (target >= 0.9), and the per-stage
 split of `play` (median round).
