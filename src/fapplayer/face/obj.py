@@ -18,6 +18,14 @@ from .meshfile import MeshFile, load_texture, write_atomically
 from .model import FaceModel, FacePart
 
 
+def _statements(lines: list[str]):
+    """(line number from 1, keyword, words) of each line that is not blank or a comment (OBJ and MTL alike)."""
+    for number, line in enumerate(lines, 1):
+        words = line.split("#", 1)[0].split()
+        if words:
+            yield number, words[0], words
+
+
 def _read_mtl(path: Path, owner: Path, warnings: list[str]) -> dict[str, dict]:
     materials: dict[str, dict] = {}
     current = None
@@ -26,11 +34,7 @@ def _read_mtl(path: Path, owner: Path, warnings: list[str]) -> dict[str, dict]:
     except OSError:
         warnings.append(f"{owner}: material library {path.name} not found; using flat colours")
         return materials
-    for number, line in enumerate(lines, 1):
-        words = line.split("#", 1)[0].split()
-        if not words:
-            continue
-        key = words[0]
+    for number, key, words in _statements(lines):
         if key == "newmtl":
             current = materials.setdefault(" ".join(words[1:]), {"line": number})
         elif current is None:
@@ -69,11 +73,7 @@ def read_obj(path: str | Path) -> MeshFile:
             raise FaceFormatError(f"face {what} index {word} is out of range ({count} defined so far)", path, number)
         return i
 
-    for number, line in enumerate(lines, 1):
-        words = line.split("#", 1)[0].split()
-        if not words:
-            continue
-        key = words[0]
+    for number, key, words in _statements(lines):
         try:
             if key == "v":
                 positions.append([float(w) for w in words[1:4]])

@@ -149,7 +149,6 @@ class GpuPart:
         texture, has_alpha = texture_of(part)
         blend = has_alpha or shading.alpha < 1.0
         self.name = part.name
-        self.origin = shading.origin
         faces = np.asarray(part.render_arrays().faces, dtype=np.int64)
         if blend:
             faces = far_to_near(faces, part.vertices[shading.vertex_index], shading.lighting.camera_position)

@@ -84,10 +84,10 @@ class Renderer:
         self._shading = {name: PartShading(part, self.lighting) for name, part in face.parts.items()}
         self.parts = {name: GpuPart(part, self._shading[name]) for name, part in face.parts.items()}
         self.scene = pyrender.Scene(bg_color=(*self.background, 1.0))
-        for gpu_part in self.parts.values():
+        for name, gpu_part in self.parts.items():
             node_pose = np.eye(4)
-            node_pose[:3, 3] = gpu_part.origin
-            self.scene.add(gpu_part.mesh, name=gpu_part.name, pose=node_pose)
+            node_pose[:3, 3] = self._shading[name].origin  # the buffer holds positions relative to it
+            self.scene.add(gpu_part.mesh, name=name, pose=node_pose)
         camera = pyrender.PerspectiveCamera(
             yfov=FIELD_OF_VIEW, aspectRatio=width / height, znear=distance * 0.05, zfar=distance * 20
         )
