@@ -110,8 +110,10 @@ def test_a_frame_where_nothing_moved_is_not_drawn_again():
         same = r.render({"a": face.parts["a"].vertices})  # given, but where it already was
         assert (r.frames_rendered, r.frames_drawn) == (2, 1)
         assert np.array_equal(first, same)
-        drawn[:] = 0  # the caller owns the arrays: the next repeat is unharmed
-        same[:] = 0
+        # Pictures are read-only views of their frame's read-back: no caller can spoil a repeat.
+        for picture in (drawn, same):
+            with pytest.raises(ValueError, match="read-only"):
+                picture[:] = 0
         assert np.array_equal(r.render(), first)
         moved = r.render({"b": face.parts["b"].vertices + (0, 0.5, 0)})
         assert r.frames_drawn == 2 and not np.array_equal(moved, first)

@@ -17,6 +17,7 @@ from fapplayer.output.video import (
     open_writer,
     output_kind,
 )
+from fapplayer.output.yuv import Yuv420
 
 SIZE = (160, 120)
 COLOURS = [(250, 20, 20), (20, 250, 20), (20, 20, 250), (240, 240, 30), (30, 240, 240)]
@@ -87,7 +88,7 @@ def test_mp4_is_h264_yuv420p_faststart_with_the_frames(tmp_path):
             w.write(frame(c))
         w.write(frame(COLOURS[0]), repeat=3)
     info = probe(out)
-    assert "h264" in info and "yuv420p" in info and "25 fps" in info, info
+    assert "h264" in info and "yuv420p(tv, smpte170m" in info and "25 fps" in info, info
     data = out.read_bytes()
     assert data.index(b"moov") < data.index(b"mdat")  # +faststart: index before the media
     frames = read_mp4(out)
@@ -96,6 +97,47 @@ def test_mp4_is_h264_yuv420p_faststart_with_the_frames(tmp_path):
         assert np.abs(got[60:, 40:].reshape(-1, 3).mean(axis=0) - want).max() < 12
         assert got[5, 5].max() < 40  # the black corner is still top-left
     assert leftovers(tmp_path) == []
+
+
+def ffmpeg_yuv420(rgb: np.ndarray) -> np.ndarray:
+    """ffmpeg's own conversion of an RGB picture to yuv420p (the planes, flat)."""
+    h, w = rgb.shape[:2]
+    cmd = [imageio_ffmpeg.get_ffmpeg_exe(), "-v", "error", "-f", "rawvideo", "-pix_fmt", "rgb24", "-s", f"{w}x{h}",
+           "-i", "-", "-f", "rawvideo", "-pix_fmt", "yuv420p", "-"]
+    return np.frombuffer(subprocess.run(cmd, input=rgb.tobytes(), capture_output=True, check=True).stdout, np.uint8)
+
+
+def test_yuv420_conversion_agrees_with_ffmpegs_own():
+    w, h = SIZE
+    yy, xx = np.mgrid[0:h, 0:w]
+    rgb = np.stack([xx * 255 // (w - 1), yy * 255 // (h - 1), (xx + yy) * 255 // (w + h - 2)], axis=2).astype(np.uint8)
+    rgb[10:40, 10:60] = (200, 30, 40)
+    rgb[60:100, 80:150] = (20, 200, 230)
+    ours = Yuv420(SIZE).convert(rgb).astype(int)
+    theirs = ffmpeg_yuv420(rgb).astype(int)
+    n = w * h
+    assert np.abs(ours[:n] - theirs[:n]).max() <= 1  # luma: rounding only
+    # Chroma: the same matrix; ffmpeg filters differently across edges, so compare away from them.
+    for plane in (slice(n, n + n // 4), slice(n + n // 4, None)):
+        diff = np.abs(ours[plane] - theirs[plane]).reshape(h // 2, w // 2)
+        assert diff[:4].max() <= 2 and diff[22:26, 45:70].max() <= 2, diff.max()
+    for colour in [(0, 0, 0), (255, 255, 255), (200, 30, 40), (20, 200, 230)]:
+        flat = np.empty((h, w, 3), np.uint8)
+        flat[:] = colour
+        ours, theirs = Yuv420(SIZE).convert(flat).astype(int), ffmpeg_yuv420(flat).astype(int)
+        assert np.abs(ours - theirs).max() <= 1, colour
+    assert Yuv420(SIZE).convert(np.zeros((h, w, 3), np.uint8))[:n].max() == 16  # limited range: black is 16
+
+
+def test_yuv420_reads_a_flipped_rgba_view_as_the_picture_it_shows():
+    rng = np.random.default_rng(1)
+    rgba = rng.integers(0, 256, (SIZE[1], SIZE[0], 4), dtype=np.uint8)
+    view = rgba[::-1, :, :3]  # what Renderer.render returns: GL rows turned, alpha dropped
+    assert np.array_equal(Yuv420(SIZE).convert(view), Yuv420(SIZE).convert(np.ascontiguousarray(view)))
+    with pytest.raises(ValueError, match="even"):
+        Yuv420((161, 120))
+    with pytest.raises(ValueError, match="120x160x3"):
+        Yuv420(SIZE).convert(rgba[:60])
 
 
 @pytest.mark.parametrize("audio_seconds, shorter", [(0.5, "audio is shorter"), (2.0, "video is shorter")])

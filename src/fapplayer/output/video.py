@@ -157,8 +157,9 @@ class FrameWriter:
             raise OutputError(f"frame must be {self.size[1]}x{self.size[0]}x3 uint8, got {frame.shape} {frame.dtype}", self.path)
         if repeat <= 0:
             return
-        # Not copied: Renderer.render returns a new array each frame, and the thread only reads it.
-        self._queue.put((np.ascontiguousarray(frame), int(repeat)))
+        # Neither copied nor made contiguous here, in the drawing thread: Renderer.render returns
+        # a read-only view of each frame's own read-back buffer, and the writer's thread reads it.
+        self._queue.put((frame, int(repeat)))
         self.frames_written += int(repeat)
 
     def _stop_thread(self) -> None:
@@ -216,11 +217,15 @@ class Mp4Writer(FrameWriter):
 
         from imageio_ffmpeg import get_ffmpeg_exe
 
+        from .yuv import COLOR_TAGS, Yuv420  # compiled code (numba): loaded when a video is written
+
         self._tmp = partial_path(self.path)
         rate = Fraction(self.fps).limit_denominator(1001)
-        cmd = [get_ffmpeg_exe(), "-y", "-v", "error", "-f", "rawvideo", "-pix_fmt", "rgb24",
+        # Frames arrive as yuv420p (converted in the writer's thread, see yuv.py): ffmpeg only encodes.
+        self._yuv = Yuv420(self.size)
+        cmd = [get_ffmpeg_exe(), "-y", "-v", "error", "-f", "rawvideo", "-pix_fmt", "yuv420p",
                "-s", f"{self.size[0]}x{self.size[1]}", "-r", str(rate), "-i", "-", "-an",
-               "-c:v", "libx264", "-pix_fmt", "yuv420p", *H264_OPTIONS, "-threads", str(x264_threads()),
+               "-c:v", "libx264", "-pix_fmt", "yuv420p", *COLOR_TAGS, *H264_OPTIONS, "-threads", str(x264_threads()),
                str(self._tmp)]
         self._stderr = tempfile.TemporaryFile()
         # ffmpeg runs niced: on a CPU-only machine it shares the cores with the software
@@ -229,7 +234,7 @@ class Mp4Writer(FrameWriter):
                                         preexec_fn=_lower_priority if os.name == "posix" else None)
 
     def _encode(self, frame, repeat) -> None:
-        data = memoryview(np.ascontiguousarray(frame)).cast("B")
+        data = self._yuv.convert(frame)
         try:
             for _ in range(repeat):
                 self._ffmpeg.stdin.write(data)
@@ -309,7 +314,7 @@ class PngSequenceWriter(FrameWriter):
         from PIL import Image
 
         first = self._tmpdir / (self.pattern % self._index)
-        Image.fromarray(frame).save(first, compress_level=1)  # fast: sequences are intermediate files
+        Image.fromarray(np.ascontiguousarray(frame)).save(first, compress_level=1)  # fast: sequences are intermediate files
         for k in range(1, repeat):
             os.link(first, self._tmpdir / (self.pattern % (self._index + k)))
         self._index += repeat
@@ -337,7 +342,7 @@ class GifWriter(FrameWriter):
         from PIL import Image
 
         # Quantised as they arrive: one byte per pixel kept instead of three.
-        self._frames.append(Image.fromarray(frame).quantize(colors=256, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE))
+        self._frames.append(Image.fromarray(np.ascontiguousarray(frame)).quantize(colors=256, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE))
         self._durations.append(repeat)
 
     def _finish(self) -> None:

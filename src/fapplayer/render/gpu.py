@@ -26,15 +26,17 @@ from OpenGL.GL import (  # noqa: E402
     GL_ARRAY_BUFFER,
     GL_COLOR_BUFFER_BIT,
     GL_DRAW_FRAMEBUFFER,
+    GL_FRONT,
     GL_LINEAR,
     GL_READ_FRAMEBUFFER,
-    GL_RGB,
+    GL_RGBA,
     GL_UNSIGNED_BYTE,
     glBindBuffer,
     glBindFramebuffer,
     glBlitFramebuffer,
     glBufferSubData,
     glFinish,
+    glReadBuffer,
     glReadPixels,
 )
 
@@ -163,11 +165,14 @@ class GpuPart:
 
 
 class TimedRenderer(pyrender.Renderer):
-    """pyrender.Renderer that reads back only colour, and times the read-back (for the stage split).
+    """pyrender.Renderer that reads back only colour, as RGBA in GL's row order, and times the read-back.
 
     pyrender's offscreen read-back also resolves, reads and linearises the depth buffer (a few
     ms a frame at 640x480 on a software rasteriser) which a video never uses; there is no flag to
     skip it, so the read-back is redone here for colour alone, with pyrender's own framebuffers.
+    It asks for RGBA, the framebuffer's own layout: asked for RGB, Mesa repacks every pixel
+    (measured: 2.5 ms of CPU a frame at 640x480). Rows come bottom first, as GL stores them;
+    the Renderer turns them the right way up with a view, not a copy.
     """
 
     def __init__(self, *args, **kwargs):
@@ -180,24 +185,32 @@ class TimedRenderer(pyrender.Renderer):
         try:
             if flags & (pyrender.RenderFlags.DEPTH_ONLY | pyrender.RenderFlags.RGBA):
                 return super()._read_main_framebuffer(scene, flags)
-            return self._read_color(), None
+            return self._read_rgba(), None
         finally:
             self.readback_seconds += time.perf_counter() - t0
 
-    def _read_color(self) -> np.ndarray:
+    def _read_rgba(self) -> np.ndarray:
         width, height = self._main_fb_dims
         # Resolve the multisampled buffer into the plain one (as pyrender does), then read it.
         glBindFramebuffer(GL_READ_FRAMEBUFFER, self._main_fb_ms)
         glBindFramebuffer(GL_DRAW_FRAMEBUFFER, self._main_fb)
         glBlitFramebuffer(0, 0, width, height, 0, 0, width, height, GL_COLOR_BUFFER_BIT, GL_LINEAR)
         glBindFramebuffer(GL_READ_FRAMEBUFFER, self._main_fb)
-        pixels = glReadPixels(0, 0, width, height, GL_RGB, GL_UNSIGNED_BYTE)
-        return np.frombuffer(pixels, dtype=np.uint8).reshape(height, width, 3)[::-1]
+        return read_rgba(width, height)
 
-    def read_color_buf(self):
+    def read_color_buf(self) -> np.ndarray:
+        """The window-system buffer (backends without framebuffer objects): RGBA, bottom row first."""
         glFinish()
         t0 = time.perf_counter()
         try:
-            return super().read_color_buf()
+            glBindFramebuffer(GL_READ_FRAMEBUFFER, 0)
+            glReadBuffer(GL_FRONT)
+            return read_rgba(self.viewport_width, self.viewport_height)
         finally:
             self.readback_seconds += time.perf_counter() - t0
+
+
+def read_rgba(width: int, height: int) -> np.ndarray:
+    """The bound read framebuffer as a new (height, width, 4) uint8 array, bottom row first."""
+    pixels = glReadPixels(0, 0, width, height, GL_RGBA, GL_UNSIGNED_BYTE)
+    return np.frombuffer(pixels, dtype=np.uint8).reshape(height, width, 4)

@@ -44,7 +44,7 @@ class PreparedFrame:
 
 
 class Renderer:
-    """Offscreen renderer of one face: `render(parts)` -> (h, w, 3) uint8 RGB."""
+    """Offscreen renderer of one face: `render(parts)` -> (h, w, 3) uint8 RGB (read-only)."""
 
     def __init__(
         self,
@@ -66,7 +66,7 @@ class Renderer:
         self.background = tuple(float(c) for c in background[:3])
         self.frames_rendered = 0  # pictures returned by render()
         self.frames_drawn = 0  # of those, drawn by GL (the rest repeat the last, nothing having moved)
-        self._last_color: np.ndarray | None = None
+        self._last_picture: np.ndarray | None = None
         self._moved = False  # a part was given new positions since the last draw
         self.render_seconds = 0.0  # pyrender's render call, including upload and read-back
         self.update_seconds = 0.0  # normals, lighting and interleaving of changed parts (prepare), on the CPU
@@ -150,31 +150,36 @@ class Renderer:
         return list(frame.buffers)
 
     def render(self, parts: Mapping[str, np.ndarray] | PreparedFrame | None = None) -> np.ndarray:
-        """Draw the face with `parts` deformed (others as last given, neutral at first); a new array each call."""
+        """Draw the face with `parts` deformed (others as last given, neutral at first).
+
+        Returns the picture, (h, w, 3) uint8 RGB top row first: a read-only view of the frame's
+        own read-back buffer, never written again (copy it to change it).
+        """
         if self._gl is None:
             raise BackendError("the renderer is closed")
         self.update(parts)
-        if self._moved or self._last_color is None:
+        if self._moved or self._last_picture is None:
             t0 = time.perf_counter()
             try:
-                color = self._draw()
+                rgba = self._draw()
             except Exception as exc:
                 raise BackendError(f"rendering frame {self.frames_rendered} failed: {type(exc).__name__}: {exc}") from None
             self.render_seconds += time.perf_counter() - t0
-            image = np.ascontiguousarray(color[..., :3])
-            self._check_drawn(image)
-            self._last_color = color  # the read-back buffer itself, which no caller holds
+            # GL's rows run bottom to top; a view turns them, and drops alpha, without a copy
+            # (copying into RGB took 2.4 ms a frame at 640x480, in the drawing thread).
+            picture = rgba[::-1, :, :3]
+            picture.flags.writeable = False
+            self._check_drawn(picture)
+            self._last_picture = picture
             self._moved = False
             self.frames_drawn += 1
-        else:
-            # Nothing moved since the last draw, and the camera, lights and scene are fixed: the
-            # same picture (streams hold still between expressions, during pauses in speech).
-            image = np.ascontiguousarray(self._last_color[..., :3])
+        # Else nothing moved since the last draw, and the camera, lights and scene are fixed: the
+        # same picture (streams hold still between expressions, during pauses in speech).
         self.frames_rendered += 1
-        return image
+        return self._last_picture
 
     def _draw(self) -> np.ndarray:
-        """One forward pass; the colour buffer (h, w, 3), bottom row last."""
+        """One forward pass; the colour buffer as (h, w, 4) RGBA, bottom row first."""
         self._platform.make_current()
         if self._platform.supports_framebuffers():
             color, _depth = self._gl.render(self.scene, self.flags | self._pyrender.RenderFlags.OFFSCREEN)
