@@ -5,10 +5,14 @@
 The bare loop renders the same meshes (same vertices, vertex colours, textures, blending,
 camera) at the same size with the same flags (FLAT: the Renderer lights vertices itself, see
 fapplayer/render/lighting.py) through pyrender's Renderer, with nothing deformed, lit, uploaded
-or encoded, and reads back the colour buffer. pyrender's OffscreenRenderer also resolves, reads
-and linearises the depth buffer, which a video does not need and `play` does not do: as a
-baseline it would flatter `play` by a few ms a frame, so the baseline reads colour only, with
-the same read-back as `play`. (The OffscreenRenderer's own rate is printed too, from round 1.)
+or encoded. It is timed three ways, each round, reading back:
+- "same read-back": colour only, through the Renderer's own read-back (RGBA, the framebuffer's
+  layout). The GL work is then exactly play's, and the ratio is play's overhead alone. This is
+  the figure the target applies to.
+- "pyrender colour": colour only, the way pyrender reads it (RGB, which makes Mesa repack every
+  pixel).
+- "pyrender as shipped": pyrender's OffscreenRenderer, which also resolves, reads and linearises
+  the depth buffer.
 
 `play` reads a .fap file and writes an mp4 with everything (parse -> FAP values -> DFFD ->
 normals and light -> upload -> render -> read-back -> H.264); its frame rate is taken over the
@@ -18,8 +22,8 @@ its held frames cut out, so that every frame moves and is drawn: the ratio is th
 overhead. The demo stream as it is (whose frames that hold still `play` does not draw again)
 is timed too. On a shared machine the speed of both drifts by ±15 % within seconds, so rounds
 pair the two back to back in alternating order (ABBA) and the ratio reported is the median of
-the rounds' ratios. Prints frames/s of both, their ratio (target >= 0.9), and the per-stage
-split of `play` (median round).
+the rounds' ratios. Prints frames/s of play and of the three bare loops, play's ratio to each
+(target >= 0.9 against the same read-back), and the per-stage split of `play` (median round).
 """
 from __future__ import annotations
 
@@ -67,12 +71,25 @@ def bare_scene(face, size):
     return scene
 
 
-def bare_loop(face, size, frames: int, colour_only: bool = True) -> float:
-    """Frames per second of pyrender alone rendering the face's scene `frames` times."""
+BASELINES = ("same read-back", "pyrender colour", "pyrender as shipped")
+
+
+def bare_loop(face, size, frames: int, baseline: str = BASELINES[0]) -> float:
+    """Frames per second of pyrender alone rendering the face's scene `frames` times (see BASELINES)."""
     import pyrender
+    from OpenGL.GL import GL_RGB, GL_UNSIGNED_BYTE, glReadPixels
 
     from fapplayer.render.backend import backend_module
     from fapplayer.render.gpu import TimedRenderer
+
+    class PyrenderColour(TimedRenderer):
+        """Colour only, read as pyrender reads it: RGB, rows flipped."""
+
+        def read_colour(self):
+            self.resolve()
+            width, height = self._main_fb_dims
+            pixels = glReadPixels(0, 0, width, height, GL_RGB, GL_UNSIGNED_BYTE)
+            return np.flip(np.frombuffer(pixels, dtype=np.uint8).reshape(height, width, 3), axis=0)
 
     # What fapplayer.render.Renderer draws with: vertex-lit colours, into pyrender's offscreen framebuffers.
     flags = pyrender.RenderFlags.FLAT | pyrender.RenderFlags.OFFSCREEN
@@ -80,7 +97,7 @@ def bare_loop(face, size, frames: int, colour_only: bool = True) -> float:
     platform = backend_module("egl").create_platform(*size)
     platform.init_context()
     platform.make_current()
-    renderer = TimedRenderer(*size) if colour_only else pyrender.Renderer(*size)
+    renderer = {BASELINES[0]: TimedRenderer, BASELINES[1]: PyrenderColour, BASELINES[2]: pyrender.Renderer}[baseline](*size)
     try:
         for _ in range(3):  # shaders compiled, buffers and textures resident
             renderer.render(scene, flags)
@@ -133,44 +150,47 @@ def main() -> int:
     print(f"face {face.name!r}: {len(face.parts)} parts, {n_vertices} vertices, {n_triangles} triangles "
           f"(loaded in {time.perf_counter() - t0:.1f} s); streams of {stream.n_frames} frames at {stream.fps:g} fps; "
           f"{size[0]}x{size[1]}, EGL")
-    bare, runs, demo_runs = [], [], []
+    bare = {b: [] for b in BASELINES}
+    runs, demo_runs = [], []
     with tempfile.TemporaryDirectory() as tmp:
         moving_path, demo_path = Path(tmp) / "moving.fap", Path(tmp) / "expressions.fap"
         write_fap(stream, moving_path)
         write_fap(demo, demo_path)
-        shipped = bare_loop(face, size, stream.n_frames, colour_only=False)
+        order = [BASELINES[0], "moving", BASELINES[1], "demo", BASELINES[2]]
         for k in range(args.rounds):
-            for what in ("bare", "moving", "demo") if k % 2 == 0 else ("demo", "moving", "bare"):
-                if what == "bare":
-                    bare.append(bare_loop(face, size, stream.n_frames))
+            for what in order if k % 2 == 0 else order[::-1]:
+                if what in bare:
+                    bare[what].append(bare_loop(face, size, stream.n_frames, what))
                 elif what == "moving":
                     runs.append(play(moving_path, Path(tmp) / f"moving{k}.mp4", face=face, size=size, progress=False))
                 else:
                     demo_runs.append(play(demo_path, Path(tmp) / f"demo{k}.mp4", face=face, size=size, progress=False))
             r, d = runs[-1], demo_runs[-1]
-            print(f"round {k + 1}: bare pyrender {bare[-1]:6.1f} frames/s   play {r.frames_per_second:6.1f} frames/s "
-                  f"(end to end with set-up {r.frames_rendered / r.wall_seconds:5.1f})   "
-                  f"demo stream {d.frames_per_second:6.1f}", flush=True)
-    ratios = [r.frames_per_second / b for r, b in zip(runs, bare)]
-    k = int(np.argsort(ratios)[len(ratios) // 2])  # the median round
-    best, bare_fps, ratio = runs[k], bare[k], ratios[k]
-    n = best.frames_drawn
-    demo_ratio = float(np.median([d.frames_per_second / b for d, b in zip(demo_runs, bare)]))
+            print(f"round {k + 1}: bare " + "  ".join(f"{b} {bare[b][-1]:5.1f}" for b in BASELINES)
+                  + f"   play {r.frames_per_second:5.1f} (with set-up {r.frames_rendered / r.wall_seconds:5.1f})"
+                  f"   demo stream {d.frames_per_second:5.1f} frames/s", flush=True)
+    fps = [r.frames_per_second for r in runs]
+    ratios = {b: np.array(fps) / np.array(bare[b]) for b in BASELINES}
+    same = ratios[BASELINES[0]]
+    k = int(np.argsort(same)[len(same) // 2])  # the median round, by the target's ratio
+    best, n = runs[k], runs[k].frames_drawn
+    demo_ratio = float(np.median([d.frames_per_second / b for d, b in zip(demo_runs, bare[BASELINES[0]])]))
     print()
     print("Every frame of the benchmark stream moves (the demonstration stream's held frames cut out),")
-    print("so each is drawn: the ratio measures the per-frame overhead of play.")
-    print(f"median round ({k + 1}); ratios of all rounds: {', '.join(f'{x:.2f}' for x in ratios)}")
-    print(f"bare pyrender loop : {bare_fps:7.1f} frames/s  (reading colour; pyrender's OffscreenRenderer, "
-          f"reading colour and depth: {shipped:.1f} in round 1)")
-    print(f"fapplayer play     : {best.frames_per_second:7.1f} frames/s  (mp4, H.264; {best.fps:g} fps stream: "
-          f"{best.frames_per_second / best.fps:.2f}x real time; best round {max(r.frames_per_second for r in runs):.1f})")
-    print(f"ratio play / bare  : {ratio:7.3f}  (target >= 0.9)")
-    print(f"demo stream as is  : {demo_ratio:7.3f}  (median ratio; {demo_runs[0].frames_rendered - demo_runs[0].frames_drawn} "
-          f"of its {demo_runs[0].frames_rendered} frames hold still and are not drawn again)")
-    print(f"play's set-up      : {best.wall_seconds - best.loop_seconds:7.2f} s  (parse, DFFD weights, GL context; "
+    print("so each is drawn. Medians over the rounds; ratios are taken within each round.")
+    print(f"fapplayer play : {np.median(fps):6.1f} frames/s  (mp4, H.264; {best.fps:g} fps stream: "
+          f"{np.median(fps) / best.fps:.2f}x real time)")
+    for b in BASELINES:
+        note = "  (target >= 0.9: play's overhead)" if b == BASELINES[0] else ""
+        print(f"bare, {b:20s}: {np.median(bare[b]):6.1f} frames/s   play / bare {np.median(ratios[b]):6.3f}{note}")
+    print(f"ratios of the rounds (same read-back): {', '.join(f'{x:.2f}' for x in same)}")
+    print(f"demo stream as is: {demo_ratio:.3f} of the bare loop (same read-back); "
+          f"{demo_runs[0].frames_rendered - demo_runs[0].frames_drawn} of its {demo_runs[0].frames_rendered} frames "
+          f"hold still and are not drawn again")
+    print(f"play's set-up: {best.wall_seconds - best.loop_seconds:.2f} s  (parse, DFFD weights, GL context; "
           f"the face was loaded once)")
     print()
-    print("play, per frame (ms):")
+    print(f"play, per frame (ms), round {k + 1}:")
     print(f"  {'deform (Animator, in the pose thread)':46s} {1000 * best.deform_seconds / n:7.2f}")
     print(f"  {'shade (normals, light, buffers; pose thread)':46s} {1000 * best.update_seconds / n:7.2f}")
     stages = [
@@ -183,7 +203,7 @@ def main() -> int:
     print(f"  {'sum in the render thread':46s} {1000 * sum(s for _, s in stages) / n:7.2f}")
     print(f"  {'encode (writer thread + ffmpeg, overlapped)':46s} {1000 * best.encode_seconds / n:7.2f}")
     print(f"  {'wall clock per frame (loop)':46s} {1000 * best.loop_seconds / n:7.2f}")
-    print(f"  {'bare pyrender per frame':46s} {1000 / bare_fps:7.2f}")
+    print(f"  {'bare loop per frame (same read-back)':46s} {1000 / bare[BASELINES[0]][k]:7.2f}")
     return 0
 
 

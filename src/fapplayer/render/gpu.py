@@ -185,18 +185,22 @@ class TimedRenderer(pyrender.Renderer):
         try:
             if flags & (pyrender.RenderFlags.DEPTH_ONLY | pyrender.RenderFlags.RGBA):
                 return super()._read_main_framebuffer(scene, flags)
-            return self._read_rgba(), None
+            return self.read_colour(), None
         finally:
             self.readback_seconds += time.perf_counter() - t0
 
-    def _read_rgba(self) -> np.ndarray:
+    def read_colour(self) -> np.ndarray:
+        """The frame's colour, resolved and read: (h, w, 4) RGBA, bottom row first."""
+        self.resolve()
+        return read_rgba(*self._main_fb_dims)
+
+    def resolve(self) -> None:
+        """Resolve the multisampled colour into the plain framebuffer (as pyrender does), bound for reading."""
         width, height = self._main_fb_dims
-        # Resolve the multisampled buffer into the plain one (as pyrender does), then read it.
         glBindFramebuffer(GL_READ_FRAMEBUFFER, self._main_fb_ms)
         glBindFramebuffer(GL_DRAW_FRAMEBUFFER, self._main_fb)
         glBlitFramebuffer(0, 0, width, height, 0, 0, width, height, GL_COLOR_BUFFER_BIT, GL_LINEAR)
         glBindFramebuffer(GL_READ_FRAMEBUFFER, self._main_fb)
-        return read_rgba(width, height)
 
     def read_color_buf(self) -> np.ndarray:
         """The window-system buffer (backends without framebuffer objects): RGBA, bottom row first."""
