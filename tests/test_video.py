@@ -88,7 +88,8 @@ def test_mp4_is_h264_yuv420p_faststart_with_the_frames(tmp_path):
             w.write(frame(c))
         w.write(frame(COLOURS[0]), repeat=3)
     info = probe(out)
-    assert "h264" in info and "yuv420p(tv, smpte170m" in info and "25 fps" in info, info
+    # BT.601 matrix, primaries and transfer all tagged (ffmpeg prints one name when all three agree).
+    assert "h264" in info and "yuv420p(tv, smpte170m, progressive)" in info and "25 fps" in info, info
     data = out.read_bytes()
     assert data.index(b"moov") < data.index(b"mdat")  # +faststart: index before the media
     frames = read_mp4(out)

@@ -223,9 +223,10 @@ class Mp4Writer(FrameWriter):
         rate = Fraction(self.fps).limit_denominator(1001)
         # Frames arrive as yuv420p (converted in the writer's thread, see yuv.py): ffmpeg only encodes.
         self._yuv = Yuv420(self.size)
-        cmd = [get_ffmpeg_exe(), "-y", "-v", "error", "-f", "rawvideo", "-pix_fmt", "yuv420p",
+        # The colour tags go on the input: given only to the encoder, primaries and transfer are dropped.
+        cmd = [get_ffmpeg_exe(), "-y", "-v", "error", "-f", "rawvideo", "-pix_fmt", "yuv420p", *COLOR_TAGS,
                "-s", f"{self.size[0]}x{self.size[1]}", "-r", str(rate), "-i", "-", "-an",
-               "-c:v", "libx264", "-pix_fmt", "yuv420p", *COLOR_TAGS, *H264_OPTIONS, "-threads", str(x264_threads()),
+               "-c:v", "libx264", "-pix_fmt", "yuv420p", *H264_OPTIONS, "-threads", str(x264_threads()),
                str(self._tmp)]
         self._stderr = tempfile.TemporaryFile()
         # ffmpeg runs niced: on a CPU-only machine it shares the cores with the software

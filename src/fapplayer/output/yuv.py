@@ -11,7 +11,8 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-#: What the planes are, for the container (players would guess BT.601 for SD, and BT.709 above).
+#: The planes' colour description, for the stream: without it players guess from the size (BT.601
+#: for SD, BT.709 above), and these planes are BT.601 at every size.
 COLOR_TAGS = ["-colorspace", "smpte170m", "-color_primaries", "smpte170m", "-color_trc", "smpte170m",
               "-color_range", "tv"]
 
