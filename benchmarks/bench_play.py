@@ -11,8 +11,8 @@ or encoded. It is timed three ways, each round, reading back:
   the figure the target applies to.
 - "pyrender colour": colour only, the way pyrender reads it (RGB, which makes Mesa repack every
   pixel).
-- "pyrender as shipped": pyrender's OffscreenRenderer, which also resolves, reads and linearises
-  the depth buffer.
+- "pyrender as shipped": pyrender's own read-back, what its OffscreenRenderer returns: it also
+  resolves, reads and linearises the depth buffer.
 
 `play` reads a .fap file and writes an mp4 with everything (parse -> FAP values -> DFFD ->
 normals and light -> upload -> render -> read-back -> H.264); its frame rate is taken over the
