@@ -171,7 +171,8 @@ class TimedRenderer(pyrender.Renderer):
     ms a frame at 640x480 on a software rasteriser) which a video never uses; there is no flag to
     skip it, so the read-back is redone here for colour alone, with pyrender's own framebuffers.
     It asks for RGBA, the framebuffer's own layout: asked for RGB, Mesa repacks every pixel
-    (measured: 2.5 ms of CPU a frame at 640x480). Rows come bottom first, as GL stores them;
+    (measured at 640x480: 2.4 to 8 ms more CPU a frame over three paired runs of a bare loop,
+    which ran 3.5 % slower). Rows come bottom first, as GL stores them;
     the Renderer turns them the right way up with a view, not a copy.
     """
 
