@@ -347,6 +347,53 @@ def test_vertex_lighting_model():
     assert 0.7 < white[0, 3] <= 1.0 and np.ptp(white[0, 3:6]) == 0  # a texture multiplier is grey
 
 
+def written_out_lighting(p, n, camera, lights, albedo, finish):
+    """lighting.py's model in plain numpy, one vertex at a time: the reference for the compiled passes."""
+    from fapplayer.render.lighting import AMBIENT_GROUND, AMBIENT_SKY, ENCODE, WRAP
+
+    colours = []
+    for point, normal in zip(p, n):
+        to_camera = (camera - point) / np.linalg.norm(camera - point)
+        if normal @ to_camera < 0:
+            normal = -normal
+        light = AMBIENT_GROUND + (AMBIENT_SKY - AMBIENT_GROUND) * (0.5 + 0.5 * normal[1])
+        spec = 0.0
+        for direction, intensity in lights:
+            l_unit = direction / np.linalg.norm(direction)
+            ndl = normal @ l_unit
+            light += intensity * max((ndl + WRAP) / (1 + WRAP), 0.0) ** 2
+            half = (l_unit + to_camera) / np.linalg.norm(l_unit + to_camera)
+            ndh = normal @ half
+            if ndl > 0 and ndh > 0:
+                s = finish.shininess
+                spec += intensity * finish.specular * ndh / (s - s * ndh + ndh)
+        value = np.clip(light * albedo + spec, 0.0, 1.0)
+        colours.append(np.interp(value, np.linspace(0.0, 1.0, len(ENCODE)), ENCODE))
+    return np.array(colours)
+
+
+def test_vertex_lighting_follows_the_model_for_any_normal():
+    from fapplayer.render.lighting import ROLE_FINISH, ThreePointLighting
+
+    rng = np.random.default_rng(7)
+    camera = np.array([0.3, 0.2, 6.0])
+    lights = [(np.array([0.5, 0.6, 1.0]), 0.8), (np.array([-0.8, 0.1, 0.6]), 0.35), (np.array([0.0, 0.7, -1.0]), 0.5)]
+    lighting = ThreePointLighting(camera, lights)
+    p = rng.normal(size=(300, 3))
+    n = rng.normal(size=(300, 3))
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    vertex_index = np.r_[np.arange(300), rng.integers(0, 300, 40)]  # seam-split vertices repeat one
+    origin = np.array([0.1, -0.2, 0.3])
+    albedo = np.array([0.7, 0.45, 0.35])
+    for role in ("skin", "left_eye"):
+        finish = ROLE_FINISH[role]
+        out = np.zeros((len(vertex_index), 7), np.float32)
+        lighting.shade_into(p, n, vertex_index, origin, albedo, finish, out, 3)
+        expected = written_out_lighting(p, n, camera, lights, albedo, finish)
+        np.testing.assert_allclose(out[:, 3:6], expected[vertex_index], atol=2e-6)
+        np.testing.assert_allclose(out[:, :3], (p - origin)[vertex_index], atol=1e-6)
+
+
 def test_closing_one_renderer_leaves_the_others_working():
     # All EGL contexts share one display; closing a renderer must not terminate it under the rest.
     face = face_of([ball()])

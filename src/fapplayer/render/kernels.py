@@ -2,7 +2,7 @@
 
 One pass per part and frame, writing straight into the float32 buffer that is sent to the GPU:
 numpy's version of the same arithmetic makes a dozen temporary arrays per frame and took about
-35 ms for the built-in head's 30k vertices; these loops take about 2. They stay on one core on
+35 ms for the built-in head's 30k vertices; these loops take about 1. They stay on one core on
 purpose: numba's OpenMP threads spin after a parallel loop and then fight the software
 rasteriser's threads for the CPU (measured: 3x slower frames).
 """
@@ -57,46 +57,67 @@ def vertex_normals(vertices, faces, pointer, incident, face_normals, out):
     return out
 
 
-@numba.njit(cache=True, nogil=True)
-def shade_into(vertices, normals, vertex_index, origin, camera, directions, intensities, albedo,
-               ambient_sky, ambient_ground, wrap, specular, shininess, encode, out, color_column):
-    """Fill `out` (r, k) float32: columns 0-2 the render vertex positions minus `origin`,
-    columns color_column..+2 the display colour of the lighting model in lighting.py.
+# error_model="numpy": a division by zero gives inf instead of raising, so that LLVM can turn
+# the loops over vertices into vector instructions (the checked division stays scalar; measured:
+# 1.0 ms a frame for the built-in head's skin in one per-vertex loop, 0.47 in these passes).
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def light_vertices(vertices, normals, camera, directions, intensities, ambient_sky, ambient_ground, wrap,
+                   specular, shininess, scratch):
+    """The lighting model of lighting.py per vertex: scratch[6] the diffuse light, scratch[7] the highlight.
 
-    `encode` is the gamma curve tabulated on [0, 1] (pow() per channel was most of the time);
-    the highlight uses Schlick's rational form of ndh**shininess for the same reason.
+    `scratch` (8, n) float64; its rows 0-5 keep the camera-side unit normal and the unit vector
+    to the camera. One pass per light over contiguous rows, so that each loop is vectorised.
     """
-    n_lights = directions.shape[0]
+    nx_, ny_, nz_ = scratch[0], scratch[1], scratch[2]
+    cx_, cy_, cz_ = scratch[3], scratch[4], scratch[5]
+    light_, spec_ = scratch[6], scratch[7]
+    for i in range(vertices.shape[0]):
+        cx = camera[0] - vertices[i, 0]
+        cy = camera[1] - vertices[i, 1]
+        cz = camera[2] - vertices[i, 2]
+        inverse = 1.0 / (math.sqrt(cx * cx + cy * cy + cz * cz) + 1e-30)
+        cx, cy, cz = cx * inverse, cy * inverse, cz * inverse
+        nx, ny, nz = normals[i, 0], normals[i, 1], normals[i, 2]
+        # Surfaces drawn two-sided are lit from the side the camera sees.
+        side = 1.0 if nx * cx + ny * cy + nz * cz >= 0.0 else -1.0
+        nx_[i], ny_[i], nz_[i] = nx * side, ny * side, nz * side
+        cx_[i], cy_[i], cz_[i] = cx, cy, cz
+        light_[i] = ambient_ground + (ambient_sky - ambient_ground) * (0.5 + 0.5 * ny * side)
+        spec_[i] = 0.0
+    for j in range(directions.shape[0]):
+        lx, ly, lz = directions[j, 0], directions[j, 1], directions[j, 2]
+        intensity = intensities[j]
+        for i in range(light_.shape[0]):
+            d = (nx_[i] * lx + ny_[i] * ly + nz_[i] * lz + wrap) / (1.0 + wrap)
+            light_[i] += intensity * d * d if d > 0.0 else 0.0
+        if specular > 0.0:
+            for i in range(spec_.shape[0]):
+                ndl = nx_[i] * lx + ny_[i] * ly + nz_[i] * lz
+                hx, hy, hz = lx + cx_[i], ly + cy_[i], lz + cz_[i]
+                hl = math.sqrt(hx * hx + hy * hy + hz * hz) + 1e-30
+                a = nx_[i] * hx + ny_[i] * hy + nz_[i] * hz  # ndh = a / hl
+                # Schlick's rational ndh / (s - s ndh + ndh) for ndh**s (pow() is slow), one division.
+                term = intensity * specular * a / (shininess * hl - shininess * a + a)
+                spec_[i] += term if (ndl > 0.0 and a > 0.0) else 0.0
+    return scratch
+
+
+@numba.njit(cache=True, nogil=True)
+def interleave(vertices, scratch, vertex_index, origin, albedo, encode, out, color_column):
+    """Fill `out` (r, k) float32: columns 0-2 the render vertex positions minus `origin`,
+    columns color_column..+2 the display colour from the light and highlight of `light_vertices`.
+
+    `encode` is the gamma curve tabulated on [0, 1] (pow() per channel was most of the time).
+    """
+    light_, spec_ = scratch[6], scratch[7]
     steps = encode.shape[0] - 1
     for r in range(vertex_index.shape[0]):
         i = vertex_index[r]
-        px, py, pz = vertices[i, 0], vertices[i, 1], vertices[i, 2]
-        out[r, 0] = px - origin[0]
-        out[r, 1] = py - origin[1]
-        out[r, 2] = pz - origin[2]
-        nx, ny, nz = normals[i, 0], normals[i, 1], normals[i, 2]
-        cx, cy, cz = camera[0] - px, camera[1] - py, camera[2] - pz
-        cl = math.sqrt(cx * cx + cy * cy + cz * cz) + 1e-30
-        cx, cy, cz = cx / cl, cy / cl, cz / cl
-        # Surfaces drawn two-sided are lit from the side the camera sees.
-        if nx * cx + ny * cy + nz * cz < 0.0:
-            nx, ny, nz = -nx, -ny, -nz
-        light = ambient_ground + (ambient_sky - ambient_ground) * (0.5 + 0.5 * ny)
-        spec = 0.0
-        for j in range(n_lights):
-            lx, ly, lz = directions[j, 0], directions[j, 1], directions[j, 2]
-            ndl = nx * lx + ny * ly + nz * lz
-            d = (ndl + wrap) / (1.0 + wrap)
-            if d > 0.0:
-                light += intensities[j] * d * d
-            if specular > 0.0 and ndl > 0.0:
-                hx, hy, hz = lx + cx, ly + cy, lz + cz
-                hl = math.sqrt(hx * hx + hy * hy + hz * hz) + 1e-30
-                ndh = (nx * hx + ny * hy + nz * hz) / hl
-                if ndh > 0.0:
-                    spec += intensities[j] * specular * ndh / (shininess - shininess * ndh + ndh)
+        out[r, 0] = vertices[i, 0] - origin[0]
+        out[r, 1] = vertices[i, 1] - origin[1]
+        out[r, 2] = vertices[i, 2] - origin[2]
         for ch in range(3):
-            x = (light * albedo[ch] + spec) * steps
+            x = (light_[i] * albedo[ch] + spec_[i]) * steps
             if x >= steps:
                 out[r, color_column + ch] = encode[steps]
             else:

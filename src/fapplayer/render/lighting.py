@@ -57,13 +57,18 @@ class ThreePointLighting:
         self.intensities = np.array([i for _, i in lights], float)
 
     def shade_into(self, vertices: np.ndarray, normals: np.ndarray, vertex_index: np.ndarray, origin: np.ndarray,
-                   albedo: np.ndarray, finish: Finish, out: np.ndarray, color_column: int) -> None:
+                   albedo: np.ndarray, finish: Finish, out: np.ndarray, color_column: int,
+                   scratch: np.ndarray | None = None) -> None:
         """Write render-vertex positions (minus `origin`) and lit display colours into `out`.
 
-        `albedo` is linear RGB; a textured part passes (1, 1, 1) and gets the multiplier of its texture.
+        `albedo` is linear RGB; a textured part passes (1, 1, 1) and gets the multiplier of its
+        texture. `scratch`, (8, n) float64 for n vertices, is reused when given.
         """
-        from .kernels import shade_into
+        from .kernels import interleave, light_vertices
 
-        shade_into(vertices, normals, vertex_index, np.asarray(origin, float), self.camera_position,
-                   self.directions, self.intensities, np.asarray(albedo, float), AMBIENT_SKY, AMBIENT_GROUND,
-                   WRAP, finish.specular, finish.shininess, ENCODE, out, color_column)
+        if scratch is None or scratch.shape != (8, len(vertices)):
+            scratch = np.empty((8, len(vertices)))
+        light_vertices(vertices, normals, self.camera_position, self.directions, self.intensities, AMBIENT_SKY,
+                       AMBIENT_GROUND, WRAP, finish.specular, finish.shininess, scratch)
+        interleave(vertices, scratch, vertex_index, np.asarray(origin, float), np.asarray(albedo, float), ENCODE,
+                   out, color_column)

@@ -39,6 +39,7 @@ class PartShading:
         self.pointer, self.incident = vertex_faces(self.faces, self.n_vertices)
         self._face_normals = np.zeros((len(self.faces), 3))
         self._normals = np.zeros((self.n_vertices, 3))
+        self._light = np.zeros((8, self.n_vertices))
         width = 3 + (2 if self.textured else 0) + 4
         self._template = np.zeros((len(self.vertex_index), width), dtype=np.float32)
         if self.textured:
@@ -58,7 +59,7 @@ class PartShading:
         vertex_normals(v, self.faces, self.pointer, self.incident, self._face_normals, self._normals)
         out = self._template.copy()
         self.lighting.shade_into(v, self._normals, self.vertex_index, self.origin, self.albedo, self.finish,
-                                 out, out.shape[1] - 4)
+                                 out, out.shape[1] - 4, self._light)
         if self._last is None:
             self._last = v.copy()
         else:
