@@ -1,6 +1,6 @@
 """End-to-end `play` against a bare pyrender loop, in the same run (run by hand).
 
-    .venv/bin/python benchmarks/bench_play.py [--size 640x480] [--frames N] [--face MESH --fdp FDP] [--rounds 9]
+    .venv/bin/python benchmarks/bench_play.py [--size 640x480] [--frames N] [--face MESH --fdp FDP] [--rounds 15]
 
 The bare loop renders the same meshes (same vertices, vertex colours, textures, blending,
 camera) at the same size with the same flags (FLAT: the Renderer lights vertices itself, see
@@ -137,7 +137,8 @@ def main() -> int:
     ap.add_argument("--frames", type=int, default=150, help="stream frames per round (default 150)")
     ap.add_argument("--face")
     ap.add_argument("--fdp")
-    ap.add_argument("--rounds", type=int, default=9)
+    ap.add_argument("--rounds", type=int, default=15,
+                    help="rounds (default 15: on a shared machine a 9-round median still moved by about 0.03)")
     args = ap.parse_args()
     size = parse_size(args.size)
     select_backend("egl")
@@ -183,7 +184,9 @@ def main() -> int:
     for b in BASELINES:
         note = "  (target >= 0.9: play's overhead)" if b == BASELINES[0] else ""
         print(f"bare, {b:20s}: {np.median(bare[b]):6.1f} frames/s   play / bare {np.median(ratios[b]):6.3f}{note}")
-    print(f"ratios of the rounds (same read-back): {', '.join(f'{x:.2f}' for x in same)}")
+    q1, q3 = np.percentile(same, [25, 75])
+    print(f"ratios of the rounds (same read-back): {', '.join(f'{x:.2f}' for x in same)}; "
+          f"middle half {q1:.3f} to {q3:.3f}")
     print(f"demo stream as is: {demo_ratio:.3f} of the bare loop (same read-back); "
           f"{demo_runs[0].frames_rendered - demo_runs[0].frames_drawn} of its {demo_runs[0].frames_rendered} frames "
           f"hold still and are not drawn again")
