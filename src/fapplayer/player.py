@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .cores import run_on_helper_core
 from .errors import FapplayerError
 from .output.progress import Progress
 from .output.video import hold_counts, open_writer
@@ -97,6 +98,7 @@ class PosesAhead:
         return False
 
     def _run(self, animator, renderer, stream, counts) -> None:
+        run_on_helper_core()  # see fapplayer/cores.py
         try:
             frames = animator.frames(stream)
             for count in counts:

@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..cores import helper_core, run_on_helper_core
 from ..errors import FapplayerError
 from .files import partial_path
 
@@ -32,11 +33,13 @@ H264_OPTIONS = ["-preset", "veryfast", "-x264-params", "subme=1:me=dia", "-crf",
 
 
 def x264_threads() -> int:
-    """Encoder threads: half the cores, since the software rasteriser needs the other half.
+    """Encoder threads: one when ffmpeg shares the helpers' single core (cores.py), else half the cores.
 
     x264's default (1.5 per core) on 2 cores wakes three frame threads that keep preempting the
     rasteriser's; at these sizes one thread encodes many times faster than frames are drawn.
     """
+    if helper_core() is not None:
+        return 1
     return max(1, (os.cpu_count() or 2) // 2)
 
 
@@ -130,6 +133,7 @@ class FrameWriter:
 
     # -- common -------------------------------------------------------------------------------
     def _run(self) -> None:
+        run_on_helper_core()  # see fapplayer/cores.py
         while True:
             item = self._queue.get()
             if item is None:
@@ -233,8 +237,9 @@ class Mp4Writer(FrameWriter):
                "-c:v", "libx264", "-pix_fmt", "yuv420p", *H264_OPTIONS, "-threads", str(x264_threads()),
                str(self._tmp)]
         self._stderr = tempfile.TemporaryFile()
-        # ffmpeg runs niced: on a CPU-only machine it shares the cores with the software
-        # rasteriser, and should fill the gaps in its work rather than slow it down.
+        # ffmpeg runs niced and on the helpers' core (cores.py): on a CPU-only machine it shares
+        # the cores with the software rasteriser, and should fill the gaps in its work rather
+        # than slow it down.
         self._ffmpeg = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=self._stderr,
                                         preexec_fn=_lower_priority if os.name == "posix" else None)
 
@@ -299,8 +304,9 @@ class Mp4Writer(FrameWriter):
 
 
 def _lower_priority() -> None:
-    """In the ffmpeg child before exec: a lower scheduling priority."""
+    """In the ffmpeg child before exec: a lower scheduling priority, on the helpers' core."""
     os.nice(10)
+    run_on_helper_core()
 
 
 class PngSequenceWriter(FrameWriter):
