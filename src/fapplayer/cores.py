@@ -1,14 +1,15 @@
 """Which CPU core the helpers of `play` run on: all on one, so the software rasteriser keeps the others.
 
-On a machine without a GPU, Mesa's rasteriser runs one thread per core and splits each frame
-among them. The helpers (the thread that poses and shades frames ahead, the writer's thread and
-the ffmpeg process) each take a few ms a frame. Left to the scheduler, they land on every core,
-delay each rasteriser thread and push its tiles out of cache. Kept on one core, they delay only
-that core's rasteriser thread, and the others take over more of the frame. Measured at 640x480 on
-a 2-core machine (benchmarks/bench_play.py): play's frame rate against a bare pyrender loop
-went from 0.91 to 0.99 (medians of 16 paired rounds). Lowering their priority instead gained
-nothing at nice 19. SCHED_IDLE gained about 4 %, but it starves them while other programs keep
-the cores busy, and an unprivileged process cannot raise the priority back.
+On a machine without a GPU, Mesa's rasteriser (llvmpipe) runs one thread per core and hands out
+each frame's tiles to them as they come free. The helpers (the thread that poses and shades
+frames ahead, the writer's thread and the ffmpeg process) take a few ms of CPU a frame. Left to
+the scheduler, they land on every core and delay every rasteriser thread; kept on one core, they
+delay only that core's, and the other threads take more of the tiles. Measured at 640x480 on a
+2-core machine with benchmarks/bench_play.py (15 rounds each): play's frame rate against the bare
+pyrender loop went from 0.888 to 0.982; paired in the same rounds, from 0.91 to 0.99 (16 rounds).
+Lowering the helpers' priority instead gained nothing at nice 19; SCHED_IDLE gained about 4 %, but starves them while
+other programs keep the cores busy (3.7 frames/s against 13 beside two busy processes), and an
+unprivileged process cannot raise the priority back.
 
 Only the helpers are pinned, never the thread that draws; where affinity is not supported (not
 Linux) or the process may use only one core, nothing is done.
