@@ -3,7 +3,8 @@
 Usable from Python (`play`, `expression_cells`/`viseme_cells`/`sweep_cells`/`stream_cells` +
 `render_sheet`) and behind `fapplayer play` / `sheet`. Three things overlap: the Animator and the
 renderer's vertex shading run ahead in a thread (their compiled loops release the GIL), drawing
-runs in the calling thread, and encoding in the writer's thread and ffmpeg's process.
+runs in the calling thread, and encoding in the writer's thread and ffmpeg's process. The helper
+threads and ffmpeg share one core (cores.py), so that the software rasteriser keeps the others.
 """
 from __future__ import annotations
 
