@@ -1,6 +1,6 @@
 """Per-frame vertex work in compiled loops (numba): smooth normals, lighting, interleaving.
 
-One pass per part and frame, writing straight into the float32 buffer that is sent to the GPU:
+A few passes per part and frame, the last writing straight into the float32 buffer sent to the GPU:
 numpy's version of the same arithmetic makes a dozen temporary arrays per frame and took about
 35 ms for the built-in head's 30k vertices; these loops take about 1. They stay on one core on
 purpose: numba's OpenMP threads spin after a parallel loop and then fight the software
