@@ -8,8 +8,9 @@ delay only that core's, and the other threads take more of the tiles. Measured a
 2-core machine with benchmarks/bench_play.py (15 rounds each): play's frame rate against the bare
 pyrender loop went from 0.888 to 0.982; paired in the same rounds, from 0.91 to 0.99 (16 rounds).
 Lowering the helpers' priority instead gained nothing at nice 19. SCHED_IDLE gained about 4 %,
-but starves them while other programs keep the cores busy (3.7 frames/s against 13 beside two
-busy processes), and an unprivileged process cannot raise the priority back.
+but starves them while other programs keep the cores busy (beside two busy processes, one run of
+two fell to 3.7 frames/s, against 12-13 at normal priority), and an unprivileged process cannot
+raise the priority back.
 
 Only the helpers are pinned, never the thread that draws; where affinity is not supported (not
 Linux) or the process may use only one core, nothing is done.

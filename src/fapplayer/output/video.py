@@ -27,8 +27,8 @@ from .files import partial_path
 QUEUE_FRAMES = 4  # enough to ride over an encoder hiccup, small enough to stay in cache
 # veryfast with the cheapest sub-pixel refinement and diamond motion search: encoding shares the
 # cores with the software rasteriser, and these two settings took 16 % of x264's CPU off a frame
-# (2.53 -> 2.12 ms at 640x480, inside `play`) for a file of the same size at crf 18 (PSNR
-# against the frames 53.4 dB instead of 54.3: both far past visible loss).
+# (2.53 -> 2.12 ms at 640x480, inside `play`) for a file 4 % larger at crf 18 (PSNR against
+# the frames 53.4 dB instead of 54.3: both far past visible loss).
 H264_OPTIONS = ["-preset", "veryfast", "-x264-params", "subme=1:me=dia", "-crf", "18", "-movflags", "+faststart"]
 
 
