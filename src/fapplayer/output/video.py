@@ -241,7 +241,7 @@ class Mp4Writer(FrameWriter):
         # the cores with the software rasteriser, and should fill the gaps in its work rather
         # than slow it down.
         self._ffmpeg = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=self._stderr,
-                                        preexec_fn=_lower_priority if os.name == "posix" else None)
+                                        preexec_fn=_start_as_helper if os.name == "posix" else None)
 
     def _encode(self, frame, repeat) -> None:
         data = self._yuv.convert(frame)
@@ -303,8 +303,8 @@ class Mp4Writer(FrameWriter):
             self._tmp.unlink(missing_ok=True)
 
 
-def _lower_priority() -> None:
-    """In the ffmpeg child before exec: a lower scheduling priority, on the helpers' core."""
+def _start_as_helper() -> None:
+    """In the ffmpeg child before exec: a lower scheduling priority, and the helpers' core."""
     os.nice(10)
     run_on_helper_core()
 
