@@ -8,7 +8,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from fapplayer.cores import helper_core
+from fapplayer.cores import helper_core, run_on_helper_core
 from fapplayer.output.video import open_writer
 from fapplayer.player import PosesAhead
 
@@ -26,8 +26,19 @@ def affinity_of(native_id: int, expected: set[int], seconds: float = 5.0) -> set
         time.sleep(0.01)
 
 
-def test_helper_core_is_the_last_core_the_process_may_use():
-    assert helper_core() == {max(os.sched_getaffinity(0))}
+def test_helpers_take_the_last_allowed_core_and_are_not_pinned_on_one_core():
+    mine = os.sched_getaffinity(0)
+    assert helper_core() == {max(mine)}
+    try:
+        # As under `taskset -c N`: the only core allowed is shared, not pinned to.
+        os.sched_setaffinity(0, {min(mine)})
+        assert helper_core() is None
+        run_on_helper_core()
+        assert os.sched_getaffinity(0) == {min(mine)}
+        os.sched_setaffinity(0, {min(mine), max(mine)})
+        assert helper_core() == {max(mine)}
+    finally:
+        os.sched_setaffinity(0, mine)
 
 
 def test_mp4_writer_thread_and_ffmpeg_run_on_the_helper_core(tmp_path):
