@@ -5,12 +5,12 @@
 The bare loop renders the same meshes (same vertices, vertex colours, textures, blending,
 camera) at the same size with the same flags (FLAT: the Renderer lights vertices itself, see
 fapplayer/render/lighting.py) through pyrender's Renderer, with nothing deformed, lit, uploaded
-or encoded. It is timed three ways, each round, reading back:
-- "same read-back": colour only, through the Renderer's own read-back (RGBA, the framebuffer's
-  layout). The GL work is then exactly play's, and the ratio is play's overhead alone. This is
-  the figure the target applies to.
-- "pyrender colour": colour only, the way pyrender reads it (RGB, which makes Mesa repack every
-  pixel).
+or encoded. It is timed three ways, each round:
+- "same read-back": the Renderer's own GL work (the picture drawn at twice its size and shrunk
+  on the GPU, see fapplayer/render/gpu.py, then colour read back as RGBA, the framebuffer's
+  layout). The ratio is then play's overhead alone. This is the figure the target applies to.
+- "pyrender colour": pyrender's own framebuffers (4x multisampled at the picture's size), colour
+  only, read the way pyrender reads it (RGB, which makes Mesa repack every pixel).
 - "pyrender as shipped": pyrender's own read-back, what its OffscreenRenderer returns: it also
   resolves, reads and linearises the depth buffer.
 
@@ -45,27 +45,31 @@ from fapplayer.stream import write_fap  # noqa: E402
 
 
 def bare_scene(face, size):
-    """The Renderer's scene built with plain pyrender calls: static meshes, same look and camera."""
+    """The Renderer's scene built with plain pyrender calls: static meshes, same batches, look and camera."""
     import pyrender
 
+    from fapplayer.render.backend import backend_module
     from fapplayer.render.camera import FIELD_OF_VIEW, frame_points
-    from fapplayer.render.gpu import part_material, texture_of
+    from fapplayer.render.gpu import draw_batches, draw_key, part_material, texture_of
     from fapplayer.render.renderer import DEFAULT_BACKGROUND, framing_points
+    from fapplayer.render.shading import is_textured, part_alpha
 
     scene = pyrender.Scene(bg_color=(*DEFAULT_BACKGROUND, 1.0))
-    for part in face.parts.values():
-        if part.role == "hidden":  # never drawn by the Renderer either
-            continue
-        arrays = part.render_arrays()
-        texture, has_alpha = texture_of(part)
-        textured = arrays.uv is not None and texture is not None
-        colors = np.tile(np.asarray(part.color, float)[:4], (len(arrays.vertex_index), 1))
+    drawn = {name: part for name, part in face.parts.items() if part.role != "hidden"}  # as the Renderer
+    keys = {name: draw_key(part, is_textured(part), part_alpha(part)) for name, part in drawn.items()}
+    drawing_side = max(size) * backend_module("egl").SUPERSAMPLING
+    for names in draw_batches(keys):
+        parts, key = [drawn[name] for name in names], keys[names[0]]
+        arrays = [part.render_arrays() for part in parts]
+        offsets = np.cumsum([0] + [len(a.vertex_index) for a in arrays])
+        texture = texture_of(parts[0], drawing_side)[0] if key.texture is not None else None
         prim = pyrender.Primitive(
-            positions=part.vertices[arrays.vertex_index],
-            texcoord_0=arrays.uv if textured else None,
-            color_0=colors,
-            indices=arrays.faces,
-            material=part_material(part, texture if textured else None, has_alpha),
+            positions=np.concatenate([p.vertices[a.vertex_index] for p, a in zip(parts, arrays)]),
+            texcoord_0=np.concatenate([a.uv for a in arrays]) if texture is not None else None,
+            color_0=np.concatenate([np.tile(np.asarray(p.color, float)[:4], (len(a.vertex_index), 1))
+                                    for p, a in zip(parts, arrays)]),
+            indices=np.concatenate([np.asarray(a.faces) + k for a, k in zip(arrays, offsets)]),
+            material=part_material(texture, key.blend, key.culled),
         )
         scene.add(pyrender.Mesh([prim]))
     w, h = size
@@ -80,19 +84,23 @@ BASELINES = ("same read-back", "pyrender colour", "pyrender as shipped")
 def bare_loop(face, size, frames: int, baseline: str = BASELINES[0]) -> float:
     """Frames per second of pyrender alone rendering the face's scene `frames` times (see BASELINES)."""
     import pyrender
-    from OpenGL.GL import GL_RGB, GL_UNSIGNED_BYTE, glReadPixels
+    from OpenGL.GL import (GL_COLOR_BUFFER_BIT, GL_DRAW_FRAMEBUFFER, GL_LINEAR, GL_READ_FRAMEBUFFER, GL_RGB,
+                           GL_UNSIGNED_BYTE, glBindFramebuffer, glBlitFramebuffer, glReadPixels)
 
     from fapplayer.render.backend import backend_module
     from fapplayer.render.gpu import TimedRenderer
 
-    class PyrenderColour(TimedRenderer):
-        """Colour only, read as pyrender reads it: RGB, rows flipped."""
+    class PyrenderColour(pyrender.Renderer):
+        """pyrender's framebuffers; colour only, read as pyrender reads it: RGB, rows flipped."""
 
-        def read_colour(self):
-            self.resolve()
+        def _read_main_framebuffer(self, scene, flags):
             width, height = self._main_fb_dims
+            glBindFramebuffer(GL_READ_FRAMEBUFFER, self._main_fb_ms)
+            glBindFramebuffer(GL_DRAW_FRAMEBUFFER, self._main_fb)
+            glBlitFramebuffer(0, 0, width, height, 0, 0, width, height, GL_COLOR_BUFFER_BIT, GL_LINEAR)
+            glBindFramebuffer(GL_READ_FRAMEBUFFER, self._main_fb)
             pixels = glReadPixels(0, 0, width, height, GL_RGB, GL_UNSIGNED_BYTE)
-            return np.flip(np.frombuffer(pixels, dtype=np.uint8).reshape(height, width, 3), axis=0)
+            return np.flip(np.frombuffer(pixels, dtype=np.uint8).reshape(height, width, 3), axis=0), None
 
     # What fapplayer.render.Renderer draws with: vertex-lit colours, into pyrender's offscreen framebuffers.
     flags = pyrender.RenderFlags.FLAT | pyrender.RenderFlags.OFFSCREEN
@@ -100,7 +108,10 @@ def bare_loop(face, size, frames: int, baseline: str = BASELINES[0]) -> float:
     platform = backend_module("egl").create_platform(*size)
     platform.init_context()
     platform.make_current()
-    renderer = {BASELINES[0]: TimedRenderer, BASELINES[1]: PyrenderColour, BASELINES[2]: pyrender.Renderer}[baseline](*size)
+    if baseline == BASELINES[0]:
+        renderer = TimedRenderer(*size, backend_module("egl").SUPERSAMPLING)
+    else:
+        renderer = {BASELINES[1]: PyrenderColour, BASELINES[2]: pyrender.Renderer}[baseline](*size)
     try:
         for _ in range(3):  # shaders compiled, buffers and textures resident
             renderer.render(scene, flags)

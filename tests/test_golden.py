@@ -2,7 +2,7 @@
 
 The tolerance (fapplayer.output.compare.Tolerance defaults) lets through what another Mesa
 version or rasteriser changes (edge pixels: checked here by rendering the neutral head with
-OSMesa, which has no MSAA at all, against the EGL golden) but not a pose that did not change (the
+OSMesa, which draws without antialiasing, against the EGL golden) but not a pose that did not change (the
 goldens of different poses must fail against each other) nor a broken face.
 Rewrite them after a deliberate change of the look: `make golden`.
 """
@@ -22,7 +22,7 @@ from fapplayer.output.compare import Tolerance, compare_images, load_rgb
 
 GOLDEN = Path(__file__).parent / "golden"
 SIZE = (160, 120)
-# Measured: the Song head without MSAA (OSMesa) against its EGL golden scores PSNR 28.2 dB,
+# Measured: the Song head without antialiasing (OSMesa) against its EGL golden scores PSNR 28.2 dB,
 # SSIM 0.978, worst patch 0.86; its open jaw against neutral PSNR 28.4, SSIM 0.957, worst patch
 # -0.24. Mean scores cannot tell those apart; the worst patch can.
 TOLERANCE = Tolerance(psnr=24.0, ssim=0.95, patch_ssim=0.5)
@@ -105,7 +105,7 @@ FACE_CODE = {
 
 @pytest.mark.parametrize("name", list(FACE_CODE))
 def test_neutral_golden_survives_another_rasteriser(tmp_path, name):
-    # OSMesa: another Mesa driver path, and no MSAA, so every edge differs: more than a Mesa
+    # OSMesa: another Mesa driver path, and no antialiasing, so every edge differs: more than a Mesa
     # version changes. A neutral head needs no animation (Renderer.render() draws the rest pose).
     golden = GOLDEN / f"{name}.png"
     if updating_goldens() or not golden.exists():

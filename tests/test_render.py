@@ -1,4 +1,4 @@
-"""Renderer: pixels change when vertices do, textures the right way up, views, MSAA, errors."""
+"""Renderer: pixels change when vertices do, textures the right way up, views, antialiasing, errors."""
 from __future__ import annotations
 
 import subprocess
@@ -205,15 +205,15 @@ def test_views_frame_the_face_from_the_side():
     assert centres["profile"] < centres["three-quarter"] < centres["front"] - 5
 
 
-def test_msaa_smooths_edges_on_egl():
+def test_edges_are_antialiased_on_egl():
     c, s = np.cos(0.3), np.sin(0.3)
     v = np.array([(-1, -1, 0), (1, -1, 0), (1, 1, 0), (-1, 1, 0)], float) @ np.array([[c, s, 0], [-s, c, 0], [0, 0, 1]])
     quad = FacePart("q", "skin", v, [(0, 1, 2), (0, 2, 3)], color=(0, 0, 0, 1))
     with Renderer(face_of([quad], v * 1.3), SIZE, background=(1, 1, 1), backend="egl") as r:
         grey = r.render().astype(float).mean(axis=2)
-    assert r.msaa
-    # Without multisampling every pixel is either the dark quad or white; with 4x MSAA the
-    # rotated edges are blended.
+    assert r.supersampling == 2
+    # Drawn once at its own size, every pixel would be either the dark quad or white; drawn at
+    # twice the size and shrunk, the rotated edges are blended.
     assert ((grey > 80) & (grey < 200)).sum() > 60
 
 
@@ -288,7 +288,7 @@ def test_osmesa_backend_renders_the_same_face(tmp_path, ball_renderer):
     assert proc.returncode == 0, proc.stderr
     img = np.load(out)
     assert img.shape == egl_image.shape
-    # Same scene, another rasteriser without MSAA: the same picture up to edge pixels.
+    # Same scene, another rasteriser without antialiasing: the same picture up to edge pixels.
     assert (drawn(img) != drawn(egl_image)).mean() < 0.02
     assert np.abs(img.astype(int) - egl_image).mean() < 3
 

@@ -1,4 +1,4 @@
-"""EGL: headless GL through Mesa (llvmpipe on a CPU-only machine), with framebuffers and 4x MSAA."""
+"""EGL: headless GL through Mesa (llvmpipe on a CPU-only machine), with framebuffers: pictures drawn at twice their size and shrunk (antialiased)."""
 from __future__ import annotations
 
 import os
@@ -9,8 +9,9 @@ PLATFORM = "egl"
 LIBRARIES = ("libEGL.so.1", "libEGL.so")
 #: The Debian/Ubuntu package that provides them.
 APT_PACKAGE = "libegl1"
-#: EGL renders into framebuffer objects, so pyrender's multisampled buffers are used.
-MSAA = True
+#: EGL renders into framebuffer objects: each picture is drawn at this many times its width and
+#: height and shrunk on the GPU (see gpu.TimedRenderer for why not multisampling).
+SUPERSAMPLING = 2
 
 _live_contexts = 0  # EGL contexts alive in this process, all on one shared display
 

@@ -4,14 +4,16 @@ This module imports pyrender, which binds PyOpenGL's platform: the backend is ch
 
 pyrender uploads a primitive's vertex data once, when the primitive enters a GL context, into one
 interleaved buffer (positions, texture coordinates, colours); assigning `primitive.positions`
-afterwards changes only the Python copy. `StreamedPrimitive` is given each new interleaved array
-(made by shading.py) and re-sends just that buffer with glBufferSubData at the moment pyrender
-binds the primitive for drawing (the context is current then). The index buffer, the vertex array
-object and the textures stay resident.
+afterwards changes only the Python copy. `StreamedPrimitive` is given each moved part's new
+interleaved rows (made by shading.py) and re-sends just those rows with glBufferSubData at the
+moment pyrender binds the primitive for drawing (the context is current then). The index buffer,
+the vertex array object and the textures stay resident. Parts that pyrender would draw alike
+(same texture, blending and culling) share one primitive, a `GpuBatch`.
 """
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -22,79 +24,107 @@ ensure_backend()  # imported directly (not through Renderer): the default backen
 import pyrender  # noqa: E402 - must follow the backend choice
 from OpenGL.GL import (  # noqa: E402
     GL_ARRAY_BUFFER,
+    GL_COLOR_ATTACHMENT0,
     GL_COLOR_BUFFER_BIT,
+    GL_DEPTH_ATTACHMENT,
+    GL_DEPTH_COMPONENT24,
     GL_DRAW_FRAMEBUFFER,
     GL_FRONT,
     GL_LINEAR,
+    GL_MAX_RENDERBUFFER_SIZE,
+    GL_MAX_VIEWPORT_DIMS,
+    GL_NEAREST,
     GL_READ_FRAMEBUFFER,
+    GL_RENDERBUFFER,
     GL_RGBA,
+    GL_RGBA8,
     GL_UNSIGNED_BYTE,
     glBindBuffer,
     glBindFramebuffer,
+    glBindRenderbuffer,
     glBlitFramebuffer,
     glBufferSubData,
     glFinish,
+    glFramebufferRenderbuffer,
+    glGenFramebuffers,
+    glGenRenderbuffers,
+    glGetIntegerv,
     glReadBuffer,
     glReadPixels,
+    glRenderbufferStorage,
 )
+
+from scipy.sparse import coo_matrix  # noqa: E402
+from scipy.sparse.csgraph import connected_components  # noqa: E402
 
 from ..face.model import FacePart  # noqa: E402
 from .shading import PartShading  # noqa: E402
 
 
 class StreamedPrimitive(pyrender.Primitive):
-    """A triangle primitive whose interleaved vertex buffer is re-sent when given a new one (`send`)."""
+    """A triangle primitive whose interleaved vertex buffer is re-sent, a run of rows at a time (`send`)."""
 
     def __init__(self, interleaved: np.ndarray, has_uv: bool, **kwargs):
-        self.interleaved = interleaved  # (r, 7 or 9) float32: position[, uv], rgba
         super().__init__(
             positions=interleaved[:, 0:3],
             texcoord_0=interleaved[:, 3:5] if has_uv else None,
             color_0=interleaved[:, -4:],
             **kwargs,
         )
-        self._changed = False
+        self.row_bytes = interleaved.shape[1] * interleaved.itemsize
+        self._pending = {0: interleaved}  # first row -> rows to send before the next draw
         self.upload_seconds = 0.0  # time spent in glBufferSubData, for the benchmark's split
 
-    def send(self, interleaved: np.ndarray) -> None:
-        """Send this buffer (same layout, never written afterwards) to the GPU before the next draw."""
-        self.interleaved = interleaved
-        self._changed = True
+    def send(self, first_row: int, rows: np.ndarray) -> None:
+        """Send `rows` (same layout, never written afterwards) from row `first_row` on, before the next draw."""
+        self._pending[first_row] = rows
 
     def _add_to_context(self):
         super()._add_to_context()
         # pyrender's first buffer is the interleaved vertex buffer, filled from the attributes
-        # given at construction: send the current frame's data instead on first use.
+        # given at construction: what is pending is sent over it on first use.
         self._vertex_buffer = self._buffers[0]
-        self._changed = True
 
     def _bind(self):
         super()._bind()
-        if self._changed:
+        if self._pending:
             t0 = time.perf_counter()
             glBindBuffer(GL_ARRAY_BUFFER, self._vertex_buffer)
-            glBufferSubData(GL_ARRAY_BUFFER, 0, self.interleaved.nbytes, self.interleaved)
+            for first_row, rows in self._pending.items():
+                glBufferSubData(GL_ARRAY_BUFFER, first_row * self.row_bytes, rows.nbytes, rows)
+            self._pending = {}
             self.upload_seconds += time.perf_counter() - t0
-            self._changed = False
 
 
-def texture_of(part: FacePart) -> tuple[pyrender.Texture | None, bool]:
-    """The part's texture for pyrender, and whether it has real transparency."""
+def has_transparency(image) -> bool:
+    """Whether a texture image has real transparency (an alpha channel that is not all opaque)."""
+    if not (image.mode in ("RGBA", "LA", "PA") or "transparency" in image.info):
+        return False
+    return int(np.asarray(image.convert("RGBA"))[..., 3].min()) < 255
+
+
+def texture_of(part: FacePart, drawing_side: int = 0) -> tuple[pyrender.Texture | None, bool]:
+    """The part's texture for pyrender, and whether it has real transparency.
+
+    A texture no larger than `drawing_side` (the drawing's larger side, in pixels) is sampled
+    without mipmaps: a face's texture is then never shrunk much on screen, and the drawing is
+    supersampled anyway; trilinear filtering cost 8 to 11 % of the ICT head's frame on llvmpipe.
+    """
     if part.texture is None:
         return None, False
     image = part.texture
-    has_alpha = image.mode in ("RGBA", "LA", "PA") or "transparency" in image.info
+    has_alpha = has_transparency(image)
     pixels = np.asarray(image.convert("RGBA" if has_alpha else "RGB"), dtype=np.uint8)
-    if has_alpha and pixels[..., 3].min() == 255:
-        pixels, has_alpha = np.ascontiguousarray(pixels[..., :3]), False
+    sampler = pyrender.Sampler(magFilter=GL_LINEAR, minFilter=GL_LINEAR) if max(image.size) <= drawing_side else None
     if not has_alpha and (pixels.shape[1] * 3) % 4:
         # pyrender uploads with OpenGL's default 4-byte row alignment: RGB rows of another
         # length would be read skewed (stripes). Opaque RGBA rows are always aligned.
         alpha = np.full(pixels.shape[:2] + (1,), 255, dtype=np.uint8)
-        return pyrender.Texture(source=np.concatenate([pixels, alpha], axis=2), source_channels="RGBA"), False
+        return pyrender.Texture(source=np.concatenate([pixels, alpha], axis=2), source_channels="RGBA",
+                                sampler=sampler), False
     # pyrender flips rows on upload, so GL's t = 0 is the image's bottom row: exactly the
     # FacePart convention (uv origin at the image's bottom-left, image the right way up).
-    return pyrender.Texture(source=pixels, source_channels="RGBA" if has_alpha else "RGB"), has_alpha
+    return pyrender.Texture(source=pixels, source_channels="RGBA" if has_alpha else "RGB", sampler=sampler), has_alpha
 
 
 OUTWARD_SHARE = 0.5  # how clearly a part's triangles must face outwards to have back faces culled
@@ -116,17 +146,45 @@ def outward_share(part: FacePart) -> float:
     return float(np.einsum("ij,ij->i", normals, out).sum() / area) if area > 0 else 0.0
 
 
-def part_material(part: FacePart, texture: pyrender.Texture | None, blend: bool) -> pyrender.MetallicRoughnessMaterial:
-    """A material that only carries the texture, blending and culling: colour and light come per vertex."""
+def closed_outward(part: FacePart) -> bool:
+    """Whether every piece of the part is a closed surface wound consistently, with its normals outwards.
+
+    Teeth are such pieces, 16 to a row: a share of outward-facing triangles measured from the
+    row's centre cannot tell (it is near 0.1), yet none of their back faces can ever be seen.
+    Closed and consistent means each edge is crossed once in each direction; outwards, that
+    each piece encloses a positive volume.
+    """
+    v, f = np.asarray(part.vertices, float), np.asarray(part.faces, np.int64)
+    if len(f) == 0:
+        return False
+    n = len(v)
+    edges = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])
+    forward, backward = edges[:, 0] * n + edges[:, 1], edges[:, 1] * n + edges[:, 0]
+    if len(np.unique(forward)) != len(forward) or not np.isin(backward, forward).all():
+        return False
+    adjacency = coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(n, n))
+    _, piece = connected_components(adjacency, directed=False)
+    volume = np.einsum("ij,ij->i", v[f[:, 0]], np.cross(v[f[:, 1]], v[f[:, 2]]))
+    return bool((np.bincount(piece[f[:, 0]], volume) > 0)[np.unique(piece[f[:, 0]])].all())
+
+
+def single_sided(part: FacePart, blend: bool) -> bool:
+    """Whether the part's back faces can be left undrawn (culled)."""
     # Back faces of an opaque surface wound outwards are never seen from outside; not drawing them
     # saves a third of the rasteriser's time. Anything else (inconsistent winding, thin or
-    # inward-facing parts, blended hair and lashes) is drawn from both sides.
-    single_sided = not blend and outward_share(part) > OUTWARD_SHARE
+    # inward-facing parts, blended hair and lashes) is drawn from both sides: a part wound inwards
+    # may be a cavity seen from inside or a head with its winding reversed, and only the second
+    # would vanish if culled.
+    return not blend and (outward_share(part) > OUTWARD_SHARE or closed_outward(part))
+
+
+def part_material(texture: pyrender.Texture | None, blend: bool, culled: bool) -> pyrender.MetallicRoughnessMaterial:
+    """A material that only carries the texture, blending and culling: colour and light come per vertex."""
     return pyrender.MetallicRoughnessMaterial(
         baseColorFactor=(1.0, 1.0, 1.0, 1.0),
         baseColorTexture=texture,
         alphaMode="BLEND" if blend else "OPAQUE",
-        doubleSided=not single_sided,
+        doubleSided=not culled,
     )
 
 
@@ -142,63 +200,131 @@ def far_to_near(faces: np.ndarray, positions: np.ndarray, camera_position: np.nd
     return faces[np.argsort(-distance, kind="stable")]
 
 
-class GpuPart:
-    """One FacePart on the GPU: its streamed primitive, material and texture (the buffer comes from PartShading)."""
+@dataclass(frozen=True)
+class DrawKey:
+    """What a part's primitive needs from pyrender; parts with equal keys are drawn as one primitive."""
 
-    def __init__(self, part: FacePart, shading: PartShading):
-        texture, has_alpha = texture_of(part)
-        blend = has_alpha or shading.alpha < 1.0
-        self.name = part.name
-        faces = np.asarray(part.render_arrays().faces, dtype=np.int64)
-        if blend:
-            faces = far_to_near(faces, part.vertices[shading.vertex_index], shading.lighting.camera_position)
-        material = part_material(part, texture if shading.textured else None, blend)
-        self.primitive = StreamedPrimitive(shading.neutral, shading.textured, indices=faces.astype(np.uint32),
-                                           material=material)
-        self.mesh = pyrender.Mesh([self.primitive], name=part.name)
+    texture: int | None  # id() of the texture image, shared by the parts that use it (both irises)
+    blend: bool
+    culled: bool
 
-    def show(self, interleaved: np.ndarray) -> None:
-        """Draw the next frames with this vertex buffer (from the part's PartShading)."""
-        self.primitive.send(interleaved)
+
+def draw_key(part: FacePart, textured: bool, alpha: float) -> DrawKey:
+    """The key of a part drawn with (`textured`) or without its texture, at colour alpha `alpha`."""
+    blend = bool(textured and has_transparency(part.texture)) or alpha < 1.0
+    return DrawKey(id(part.texture) if textured else None, blend, single_sided(part, blend))
+
+
+def draw_batches(keys: dict[str, DrawKey]) -> list[list[str]]:
+    """Part names grouped by key, in the order of their first part.
+
+    pyrender's own work is about 0.35 ms of CPU per primitive and frame (binding, uniforms,
+    state), as much as drawing a few thousand triangles on llvmpipe: the ICT head's 19 drawn
+    parts make 6 primitives.
+    """
+    groups: dict[DrawKey, list[str]] = {}
+    for name, key in keys.items():
+        groups.setdefault(key, []).append(name)
+    return list(groups.values())
+
+
+class GpuBatch:
+    """FaceParts of one DrawKey on the GPU: one streamed primitive, its material and texture.
+
+    Each part's rows of the vertex buffer come from its PartShading and are re-sent alone when
+    it moves; every part's positions are relative to the batch's `origin` (its node's position).
+    """
+
+    def __init__(self, parts: list[FacePart], shadings: list[PartShading], key: DrawKey, drawing_side: int = 0):
+        texture, _ = texture_of(parts[0], drawing_side) if key.texture is not None else (None, False)
+        self.names = [part.name for part in parts]
+        self.first_row, faces, row = {}, [], 0
+        for part, shading in zip(parts, shadings):
+            self.first_row[part.name] = row
+            faces.append(np.asarray(part.render_arrays().faces, dtype=np.int64) + row)
+            row += len(shading.vertex_index)
+        faces = np.concatenate(faces)
+        if key.blend:
+            positions = np.concatenate([p.vertices[s.vertex_index] for p, s in zip(parts, shadings)])
+            faces = far_to_near(faces, positions, shadings[0].lighting.camera_position)
+        neutral = np.concatenate([shading.neutral for shading in shadings])
+        self.primitive = StreamedPrimitive(neutral, key.texture is not None, indices=faces.astype(np.uint32),
+                                           material=part_material(texture, key.blend, key.culled))
+        self.mesh = pyrender.Mesh([self.primitive], name="+".join(self.names))
+
+    def show(self, name: str, interleaved: np.ndarray) -> None:
+        """Draw the next frames with this vertex buffer for part `name` (from its PartShading)."""
+        self.primitive.send(self.first_row[name], interleaved)
 
 
 class TimedRenderer(pyrender.Renderer):
-    """pyrender.Renderer that reads back only colour, as RGBA in GL's row order, and times the read-back.
+    """pyrender.Renderer that draws the picture supersampled, reads back only its colour, and times the read-back.
 
-    pyrender's offscreen read-back also resolves, reads and linearises the depth buffer (a few
-    ms a frame at 640x480 on a software rasteriser) which a video never uses; there is no flag to
-    skip it, so the read-back is redone here for colour alone, with pyrender's own framebuffers.
-    It asks for RGBA, the framebuffer's own layout: asked for RGB, Mesa repacks every pixel
-    (measured at 640x480: 2.4 to 8 ms more CPU a frame over three paired runs of a bare loop,
-    which ran 3.5 % slower). Rows come bottom first, as GL stores them;
-    the Renderer turns them the right way up with a view, not a copy.
+    Antialiasing: pyrender draws offscreen into a 4x multisampled framebuffer. On llvmpipe that
+    doubles the time of every frame at any image size (measured on the ICT head: 56 ms a frame
+    against 26 ms single-sampled, at 640x480 and at 160x120 alike), because multisampled
+    triangles leave the rasteriser's fast paths. Drawing single-sampled at twice the width and
+    height and shrinking the drawing on the GPU (a linear blit at exactly 2:1 averages each 2x2
+    block) cost 37 ms in the same run, and smooths textures as well as edges. So `_main_fb_ms`,
+    where pyrender's offscreen pass draws, is a plain framebuffer of the drawing's size here, and
+    `_main_fb` one of the picture's size.
+
+    Read-back: pyrender's also reads and linearises the depth buffer (a few ms a frame at
+    640x480 on a software rasteriser), which a video never uses, and there is no flag to skip
+    it. Colour is asked for as RGBA, the framebuffer's own layout: asked for RGB, Mesa repacks
+    every pixel (2.4 to 8 ms more CPU a frame at 640x480). Rows come bottom first, as GL stores
+    them; the Renderer turns them the right way up with a view, not a copy.
     """
 
-    def __init__(self, *args, **kwargs):
-        super().__init__(*args, **kwargs)
+    def __init__(self, width: int, height: int, supersampling: int = 1):
+        # The largest drawing GL allows caps the factor (llvmpipe: 16384, so any picture up to
+        # 8192 pixels wide is drawn at 2x); past it the picture is drawn at its own size.
+        limit = min(int(glGetIntegerv(GL_MAX_RENDERBUFFER_SIZE)), *(int(d) for d in glGetIntegerv(GL_MAX_VIEWPORT_DIMS)))
+        factor = max(1, int(supersampling))
+        while factor > 1 and max(width, height) * factor > limit:
+            factor -= 1
+        super().__init__(width * factor, height * factor)
+        self.supersampling = factor
+        self.picture_size = (int(width), int(height))
         self.readback_seconds = 0.0
 
+    def _configure_main_framebuffer(self):
+        drawing = (self.viewport_width, self.viewport_height)
+        if self._main_fb is not None and self._main_fb_dims == drawing:
+            return
+        self._delete_main_framebuffer()
+        colour, depth, picture = (int(name) for name in glGenRenderbuffers(3))
+        for name, layout, size in ((colour, GL_RGBA8, drawing), (depth, GL_DEPTH_COMPONENT24, drawing),
+                                   (picture, GL_RGBA8, self.picture_size)):
+            glBindRenderbuffer(GL_RENDERBUFFER, name)
+            glRenderbufferStorage(GL_RENDERBUFFER, layout, *size)
+        self._main_fb_ms = _framebuffer(colour, depth)
+        self._main_fb = _framebuffer(picture, 0)
+        # pyrender's _delete_main_framebuffer frees these names (0 is ignored by GL).
+        self._main_cb_ms, self._main_db_ms, self._main_cb, self._main_db = colour, depth, picture, 0
+        self._main_fb_dims = drawing
+
     def _read_main_framebuffer(self, scene, flags):
+        if flags & (pyrender.RenderFlags.DEPTH_ONLY | pyrender.RenderFlags.RGBA):
+            raise ValueError("this renderer reads back colour only (RGB), never depth or alpha")
         glFinish()  # the rasteriser's work counts as drawing, not as read-back
         t0 = time.perf_counter()
         try:
-            if flags & (pyrender.RenderFlags.DEPTH_ONLY | pyrender.RenderFlags.RGBA):
-                return super()._read_main_framebuffer(scene, flags)
             return self.read_colour(), None
         finally:
             self.readback_seconds += time.perf_counter() - t0
 
     def read_colour(self) -> np.ndarray:
-        """The frame's colour, resolved and read: (h, w, 4) RGBA, bottom row first."""
+        """The picture's colour, shrunk from the drawing and read: (h, w, 4) RGBA, bottom row first."""
         self.resolve()
-        return read_rgba(*self._main_fb_dims)
+        return read_rgba(*self.picture_size)
 
     def resolve(self) -> None:
-        """Resolve the multisampled colour into the plain framebuffer (as pyrender does), bound for reading."""
-        width, height = self._main_fb_dims
+        """Shrink the drawing into the picture's framebuffer, and bind that for reading."""
         glBindFramebuffer(GL_READ_FRAMEBUFFER, self._main_fb_ms)
         glBindFramebuffer(GL_DRAW_FRAMEBUFFER, self._main_fb)
-        glBlitFramebuffer(0, 0, width, height, 0, 0, width, height, GL_COLOR_BUFFER_BIT, GL_LINEAR)
+        glBlitFramebuffer(0, 0, *self._main_fb_dims, 0, 0, *self.picture_size, GL_COLOR_BUFFER_BIT,
+                          GL_LINEAR if self.supersampling > 1 else GL_NEAREST)
         glBindFramebuffer(GL_READ_FRAMEBUFFER, self._main_fb)
 
     def read_color_buf(self) -> np.ndarray:
@@ -211,6 +337,16 @@ class TimedRenderer(pyrender.Renderer):
             return read_rgba(self.viewport_width, self.viewport_height)
         finally:
             self.readback_seconds += time.perf_counter() - t0
+
+
+def _framebuffer(colour: int, depth: int) -> int:
+    """A new framebuffer object with these renderbuffers attached (depth 0: none)."""
+    framebuffer = int(glGenFramebuffers(1))
+    glBindFramebuffer(GL_DRAW_FRAMEBUFFER, framebuffer)
+    glFramebufferRenderbuffer(GL_DRAW_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, colour)
+    if depth:
+        glFramebufferRenderbuffer(GL_DRAW_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, depth)
+    return framebuffer
 
 
 def read_rgba(width: int, height: int) -> np.ndarray:

@@ -1,4 +1,4 @@
-"""OSMesa: Mesa's software renderer into a client buffer; no framebuffer objects, so no MSAA."""
+"""OSMesa: Mesa's software renderer into a client buffer; no framebuffer objects, so no antialiasing."""
 from __future__ import annotations
 
 #: The PYOPENGL_PLATFORM value that makes PyOpenGL and pyrender use this backend.
@@ -7,8 +7,8 @@ PLATFORM = "osmesa"
 LIBRARIES = ("libOSMesa.so.8", "libOSMesa.so.6", "libOSMesa.so")
 #: The Debian/Ubuntu package that provides them.
 APT_PACKAGE = "libosmesa6"
-#: pyrender draws into the OSMesa buffer directly (no multisampled framebuffer).
-MSAA = False
+#: pyrender draws into the OSMesa buffer directly, at the picture's own size.
+SUPERSAMPLING = 1
 
 
 def create_platform(width: int, height: int):

@@ -12,7 +12,7 @@ from ..face.model import FaceModel
 from .backend import backend_module, select_backend
 from .camera import FIELD_OF_VIEW, VIEWS, frame_points, three_point_lights
 from .lighting import ThreePointLighting
-from .shading import PartShading
+from .shading import PartShading, is_textured, part_alpha
 
 DEFAULT_BACKGROUND = (0.93, 0.93, 0.92)  # a light studio grey
 CHIN_MARGIN = 0.04  # share of the feature points' height kept below the chin
@@ -60,7 +60,6 @@ class Renderer:
         if view not in VIEWS:
             raise ValueError(f"unknown view {view!r}: expected one of {', '.join(VIEWS)}")
         self.backend = select_backend(backend)
-        self.msaa = backend_module(self.backend).MSAA
         self.size = (width, height)
         self.view = view
         self.background = tuple(float(c) for c in background[:3])
@@ -73,7 +72,7 @@ class Renderer:
 
         import pyrender  # only now: select_backend() has set PYOPENGL_PLATFORM
 
-        from .gpu import GpuPart, TimedRenderer
+        from .gpu import GpuBatch, TimedRenderer, draw_batches, draw_key
 
         self._pyrender = pyrender
         # FLAT: colours arrive lit from the vertices (lighting.py); pyrender only rasterises.
@@ -84,13 +83,22 @@ class Renderer:
         # Role "hidden" (shading shells, a cornea) is animated like the rest but never drawn.
         drawn = {name: part for name, part in face.parts.items() if part.role != "hidden"}
         self.hidden = frozenset(face.parts) - frozenset(drawn)
-        self._shading = {name: PartShading(part, self.lighting) for name, part in drawn.items()}
-        self.parts = {name: GpuPart(part, self._shading[name]) for name, part in drawn.items()}
+        keys = {name: draw_key(part, is_textured(part), part_alpha(part)) for name, part in drawn.items()}
+        drawing_side = max(width, height) * backend_module(self.backend).SUPERSAMPLING
+        self._shading: dict[str, PartShading] = {}
+        self.parts: dict[str, GpuBatch] = {}  # part name -> the batch that draws it
         self.scene = pyrender.Scene(bg_color=(*self.background, 1.0))
-        for name, gpu_part in self.parts.items():
+        for names in draw_batches(keys):
+            parts = [drawn[name] for name in names]
+            points = np.concatenate([np.asarray(part.vertices, float).reshape(-1, 3) for part in parts])
+            origin = points.mean(axis=0) if len(points) else np.zeros(3)
+            shadings = [PartShading(part, self.lighting, origin) for part in parts]
+            batch = GpuBatch(parts, shadings, keys[names[0]], drawing_side)
+            for name, shading in zip(names, shadings):
+                self._shading[name], self.parts[name] = shading, batch
             node_pose = np.eye(4)
-            node_pose[:3, 3] = self._shading[name].origin  # the buffer holds positions relative to it
-            self.scene.add(gpu_part.mesh, name=name, pose=node_pose)
+            node_pose[:3, 3] = origin  # the buffer holds positions relative to it
+            self.scene.add(batch.mesh, name=batch.mesh.name, pose=node_pose)
         camera = pyrender.PerspectiveCamera(
             yfov=FIELD_OF_VIEW, aspectRatio=width / height, znear=distance * 0.05, zfar=distance * 20
         )
@@ -106,7 +114,8 @@ class Renderer:
             platform.init_context()
             platform.make_current()
             self._platform = platform
-            self._gl = TimedRenderer(width, height)
+            self._gl = TimedRenderer(width, height, backend_module(self.backend).SUPERSAMPLING)
+            self.supersampling = self._gl.supersampling  # the drawing's size over the picture's
         except Exception as exc:  # EGL/OSMesa report a missing device as assertion or GL errors
             if self._platform is not None:
                 self._platform.delete_context()
@@ -120,7 +129,7 @@ class Renderer:
     @property
     def upload_seconds(self) -> float:
         """Time spent sending changed vertex buffers to the GPU."""
-        return sum(p.primitive.upload_seconds for p in self.parts.values())
+        return sum(b.primitive.upload_seconds for b in {id(b): b for b in self.parts.values()}.values())
 
     @property
     def readback_seconds(self) -> float:
@@ -150,7 +159,7 @@ class Renderer:
         frame = parts if isinstance(parts, PreparedFrame) else self.prepare(parts)
         self.update_seconds += frame.seconds
         for name, buffer in frame.buffers.items():
-            self.parts[name].show(buffer)
+            self.parts[name].show(name, buffer)
             self._moved = True
         return list(frame.buffers)
 

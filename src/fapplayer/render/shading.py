@@ -14,6 +14,17 @@ from .kernels import vertex_faces, vertex_normals
 from .lighting import ROLE_FINISH, ThreePointLighting, srgb_to_linear
 
 
+def is_textured(part: FacePart) -> bool:
+    """Whether the part is drawn with its texture (it has one, and texture coordinates)."""
+    return part.texture is not None and part.render_arrays().uv is not None
+
+
+def part_alpha(part: FacePart) -> float:
+    """The part's colour alpha (1 when its colour has none)."""
+    color = np.asarray(part.color, float)
+    return float(color[3]) if len(color) > 3 else 1.0
+
+
 class PartShading:
     """One FacePart's vertex buffer, made from its positions each frame.
 
@@ -21,18 +32,19 @@ class PartShading:
     again; the scratch arrays for normals are reused, so one thread at a time shades a part.
     """
 
-    def __init__(self, part: FacePart, lighting: ThreePointLighting):
+    def __init__(self, part: FacePart, lighting: ThreePointLighting, origin: np.ndarray | None = None):
         arrays = part.render_arrays()
-        color = np.asarray(part.color, float)
         self.name = part.name
         self.lighting = lighting
         self.finish = ROLE_FINISH.get(part.role, ROLE_FINISH["other"])
-        self.textured = part.texture is not None and arrays.uv is not None
-        self.albedo = np.ones(3) if self.textured else srgb_to_linear(color[:3])
-        self.alpha = float(color[3]) if len(color) > 3 else 1.0
-        # pyrender draws blended parts far to near by node position, so each part's node sits
-        # at its centre and its buffer holds positions relative to that.
-        self.origin = part.vertices.mean(axis=0) if len(part.vertices) else np.zeros(3)
+        self.textured = is_textured(part)
+        self.albedo = np.ones(3) if self.textured else srgb_to_linear(np.asarray(part.color, float)[:3])
+        self.alpha = part_alpha(part)
+        # pyrender draws blended meshes far to near by node position, so a mesh's node sits at
+        # its centre (`origin`, by default the part's) and its buffer holds positions relative to that.
+        if origin is None:
+            origin = part.vertices.mean(axis=0) if len(part.vertices) else np.zeros(3)
+        self.origin = np.asarray(origin, float)
         self.n_vertices = len(part.vertices)
         self.vertex_index = np.asarray(arrays.vertex_index, dtype=np.int64)
         self.faces = np.ascontiguousarray(part.faces, dtype=np.int64)
