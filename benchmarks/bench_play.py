@@ -6,9 +6,8 @@ The bare loop renders the same meshes (same vertices, vertex colours, textures, 
 camera) at the same size with the same flags (FLAT: the Renderer lights vertices itself, see
 fapplayer/render/lighting.py) through pyrender's Renderer, with nothing deformed, lit, uploaded
 or encoded. It is timed three ways, each round:
-- "same read-back": the Renderer's own GL work (the picture drawn at twice its size and shrunk
-  on the GPU, see fapplayer/render/gpu.py, then colour read back as RGBA, the framebuffer's
-  layout). The ratio is then play's overhead alone. This is the figure the target applies to.
+- "same read-back": the Renderer's own GL work (the picture drawn at 1.5 times its size,
+  colour read back as RGBA, the framebuffer's layout, and shrunk; see fapplayer/render/gpu.py). The ratio is then play's overhead alone. This is the figure the target applies to.
 - "pyrender colour": pyrender's own framebuffers (4x multisampled at the picture's size), colour
   only, read the way pyrender reads it (RGB, which makes Mesa repack every pixel).
 - "pyrender as shipped": pyrender's own read-back, what its OffscreenRenderer returns: it also
@@ -57,7 +56,7 @@ def bare_scene(face, size):
     scene = pyrender.Scene(bg_color=(*DEFAULT_BACKGROUND, 1.0))
     drawn = {name: part for name, part in face.parts.items() if part.role != "hidden"}  # as the Renderer
     keys = {name: draw_key(part, is_textured(part), part_alpha(part)) for name, part in drawn.items()}
-    drawing_side = max(size) * backend_module("egl").SUPERSAMPLING
+    drawing_side = int(max(size) * backend_module("egl").SUPERSAMPLING)
     for names in draw_batches(keys):
         parts, key = [drawn[name] for name in names], keys[names[0]]
         arrays = [part.render_arrays() for part in parts]

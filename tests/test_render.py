@@ -205,16 +205,42 @@ def test_views_frame_the_face_from_the_side():
     assert centres["profile"] < centres["three-quarter"] < centres["front"] - 5
 
 
-def test_edges_are_antialiased_on_egl():
+@pytest.mark.parametrize("size, factor", [(SIZE, 1.5), ((161, 121), 2)])
+def test_edges_are_antialiased_on_egl(size, factor):
     c, s = np.cos(0.3), np.sin(0.3)
     v = np.array([(-1, -1, 0), (1, -1, 0), (1, 1, 0), (-1, 1, 0)], float) @ np.array([[c, s, 0], [-s, c, 0], [0, 0, 1]])
     quad = FacePart("q", "skin", v, [(0, 1, 2), (0, 2, 3)], color=(0, 0, 0, 1))
-    with Renderer(face_of([quad], v * 1.3), SIZE, background=(1, 1, 1), backend="egl") as r:
+    with Renderer(face_of([quad], v * 1.3), size, background=(1, 1, 1), backend="egl") as r:
         grey = r.render().astype(float).mean(axis=2)
-    assert r.supersampling == 2
-    # Drawn once at its own size, every pixel would be either the dark quad or white; drawn at
-    # twice the size and shrunk, the rotated edges are blended.
+    assert grey.shape == (size[1], size[0])
+    assert r.supersampling == factor  # 3:2 where the size is even, else 2:1
+    # Drawn once at its own size, every pixel would be either the dark quad or white; drawn
+    # larger and shrunk, the rotated edges are blended.
     assert ((grey > 80) & (grey < 200)).sum() > 60
+    assert grey.min() < 60 and grey.max() > 250  # the inside (dark, lit) and the outside keep their colours
+
+
+def test_shrinking_kernels_are_area_means():
+    from fapplayer.render.kernels import shrink_half, shrink_two_thirds
+
+    rng = np.random.default_rng(3)
+    drawing = rng.integers(0, 256, (36, 48, 4), dtype=np.uint8)
+    drawing[:3, :3] = 255  # the largest sums: no overflow, and 255 stays 255
+    wide = drawing.astype(np.int64)
+    half = np.empty((18, 24, 4), np.uint8)
+    shrink_half(drawing.view(np.uint32)[..., 0], half.view(np.uint32)[..., 0])
+    blocks = wide.reshape(18, 2, 24, 2, 4).sum(axis=(1, 3))
+    assert np.array_equal(half, (blocks + 2) // 4)
+    thirds = np.empty((24, 32, 4), np.uint8)
+    shrink_two_thirds(drawing, thirds)
+    # Each output pixel covers 1.5 x 1.5 drawing pixels: weights 2/3 and 1/3 along each axis.
+    weights = np.array([[2, 1, 0], [0, 1, 2]])
+    sums = np.einsum("ai,YiXjc,bj->YaXbc", weights, wide.reshape(12, 3, 16, 3, 4), weights).reshape(24, 32, 4)
+    assert np.array_equal(thirds, (sums + 4) // 9)
+    assert (thirds[0, 0] == 255).all() and (half[0, 0] == 255).all()
+    # The multiply-and-shift division by 9 holds for every possible sum, not only these.
+    v = np.arange(9 * 255 + 1)
+    assert np.array_equal((v * 7282 + 32768) >> 16, (v + 4) // 9)
 
 
 def test_output_is_deterministic():

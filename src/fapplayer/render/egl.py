@@ -1,4 +1,4 @@
-"""EGL: headless GL through Mesa (llvmpipe on a CPU-only machine), with framebuffers: pictures drawn at twice their size and shrunk (antialiased)."""
+"""EGL: headless GL through Mesa (llvmpipe on a CPU-only machine), with framebuffers: pictures drawn larger and shrunk (antialiased)."""
 from __future__ import annotations
 
 import os
@@ -10,8 +10,8 @@ LIBRARIES = ("libEGL.so.1", "libEGL.so")
 #: The Debian/Ubuntu package that provides them.
 APT_PACKAGE = "libegl1"
 #: EGL renders into framebuffer objects: each picture is drawn at this many times its width and
-#: height and shrunk on the GPU (see gpu.TimedRenderer for why not multisampling).
-SUPERSAMPLING = 2
+#: height and shrunk as it is read back (see gpu.TimedRenderer for why not multisampling).
+SUPERSAMPLING = 1.5
 
 _live_contexts = 0  # EGL contexts alive in this process, all on one shared display
 

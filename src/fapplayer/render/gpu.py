@@ -25,7 +25,6 @@ import pyrender  # noqa: E402 - must follow the backend choice
 from OpenGL.GL import (  # noqa: E402
     GL_ARRAY_BUFFER,
     GL_COLOR_ATTACHMENT0,
-    GL_COLOR_BUFFER_BIT,
     GL_DEPTH_ATTACHMENT,
     GL_DEPTH_COMPONENT24,
     GL_DRAW_FRAMEBUFFER,
@@ -33,7 +32,6 @@ from OpenGL.GL import (  # noqa: E402
     GL_LINEAR,
     GL_MAX_RENDERBUFFER_SIZE,
     GL_MAX_VIEWPORT_DIMS,
-    GL_NEAREST,
     GL_READ_FRAMEBUFFER,
     GL_RENDERBUFFER,
     GL_RGBA,
@@ -42,7 +40,6 @@ from OpenGL.GL import (  # noqa: E402
     glBindBuffer,
     glBindFramebuffer,
     glBindRenderbuffer,
-    glBlitFramebuffer,
     glBufferSubData,
     glFinish,
     glFramebufferRenderbuffer,
@@ -58,6 +55,10 @@ from scipy.sparse import coo_matrix  # noqa: E402
 from scipy.sparse.csgraph import connected_components  # noqa: E402
 
 from ..face.model import FacePart  # noqa: E402
+from .kernels import shrink_half, shrink_two_thirds  # noqa: E402
+
+#: Drawing size over picture size that read-back can shrink (an area mean each).
+SHRINKS = (1, 1.5, 2)
 from .shading import PartShading  # noqa: E402
 
 
@@ -106,16 +107,17 @@ def has_transparency(image) -> bool:
 def texture_of(part: FacePart, drawing_side: int = 0) -> tuple[pyrender.Texture | None, bool]:
     """The part's texture for pyrender, and whether it has real transparency.
 
-    A texture no larger than `drawing_side` (the drawing's larger side, in pixels) is sampled
-    without mipmaps: a face's texture is then never shrunk much on screen, and the drawing is
-    supersampled anyway; trilinear filtering cost 8 to 11 % of the ICT head's frame on llvmpipe.
+    A texture at most twice `drawing_side` (the drawing's larger side, in pixels) is sampled
+    without mipmaps: a face's texture wraps the whole head, so where it is seen it is shrunk
+    about 2:1 at most, which the supersampled drawing averages; trilinear filtering cost 8 to
+    11 % of the ICT head's frame on llvmpipe. Larger textures keep mipmaps.
     """
     if part.texture is None:
         return None, False
     image = part.texture
     has_alpha = has_transparency(image)
     pixels = np.asarray(image.convert("RGBA" if has_alpha else "RGB"), dtype=np.uint8)
-    sampler = pyrender.Sampler(magFilter=GL_LINEAR, minFilter=GL_LINEAR) if max(image.size) <= drawing_side else None
+    sampler = pyrender.Sampler(magFilter=GL_LINEAR, minFilter=GL_LINEAR) if max(image.size) <= 2 * drawing_side else None
     if not has_alpha and (pixels.shape[1] * 3) % 4:
         # pyrender uploads with OpenGL's default 4-byte row alignment: RGB rows of another
         # length would be read skewed (stripes). Opaque RGBA rows are always aligned.
@@ -263,11 +265,15 @@ class TimedRenderer(pyrender.Renderer):
     Antialiasing: pyrender draws offscreen into a 4x multisampled framebuffer. On llvmpipe that
     doubles the time of every frame at any image size (measured on the ICT head: 56 ms a frame
     against 26 ms single-sampled, at 640x480 and at 160x120 alike), because multisampled
-    triangles leave the rasteriser's fast paths. Drawing single-sampled at twice the width and
-    height and shrinking the drawing on the GPU (a linear blit at exactly 2:1 averages each 2x2
-    block) cost 37 ms in the same run, and smooths textures as well as edges. So `_main_fb_ms`,
-    where pyrender's offscreen pass draws, is a plain framebuffer of the drawing's size here, and
-    `_main_fb` one of the picture's size.
+    triangles leave the rasteriser's fast paths. Drawing single-sampled at a larger size and
+    averaging down costs far less, and smooths textures as well as edges. At 1.5 times the
+    width and height (each 3x3 block of the drawing becomes 2x2 pixels) a frame cost 0.76 of
+    one drawn at twice the size, paired in one run (benchmarks/bench_antialias.py), for a
+    picture 42 dB PSNR from it; 2x is kept for odd sizes, which 3:2 cannot divide. So `_main_fb_ms`, where pyrender's offscreen pass draws, is a plain
+    framebuffer of the drawing's size here (and `_main_fb`, pyrender's resolved copy, the same
+    one). The drawing is read back whole and shrunk on the CPU (kernels.py: 2 ms for 3:2 at
+    640x480, 0.2 ms for 2:1): GL's own linear blit cost 5 ms of CPU on llvmpipe, which draws it
+    as a textured quad, and could not make a 3:2 area mean.
 
     Read-back: pyrender's also reads and linearises the depth buffer (a few ms a frame at
     640x480 on a software rasteriser), which a video never uses, and there is no flag to skip
@@ -276,14 +282,16 @@ class TimedRenderer(pyrender.Renderer):
     them; the Renderer turns them the right way up with a view, not a copy.
     """
 
-    def __init__(self, width: int, height: int, supersampling: int = 1):
-        # The largest drawing GL allows caps the factor (llvmpipe: 16384, so any picture up to
-        # 8192 pixels wide is drawn at 2x); past it the picture is drawn at its own size.
+    def __init__(self, width: int, height: int, supersampling: float = 1):
+        if supersampling not in SHRINKS:
+            raise ValueError(f"supersampling is one of {', '.join(map(str, SHRINKS))}, got {supersampling!r}")
+        if supersampling == 1.5 and (width % 2 or height % 2):
+            supersampling = 2  # 3:2 needs even sizes
+        # The largest drawing GL allows (llvmpipe: 16384, so any picture up to 8192 pixels wide is
+        # supersampled); past it the picture is drawn at its own size.
         limit = min(int(glGetIntegerv(GL_MAX_RENDERBUFFER_SIZE)), *(int(d) for d in glGetIntegerv(GL_MAX_VIEWPORT_DIMS)))
-        factor = max(1, int(supersampling))
-        while factor > 1 and max(width, height) * factor > limit:
-            factor -= 1
-        super().__init__(width * factor, height * factor)
+        factor = supersampling if max(width, height) * supersampling <= limit else 1
+        super().__init__(int(width * factor), int(height * factor))
         self.supersampling = factor
         self.picture_size = (int(width), int(height))
         self.readback_seconds = 0.0
@@ -293,15 +301,13 @@ class TimedRenderer(pyrender.Renderer):
         if self._main_fb is not None and self._main_fb_dims == drawing:
             return
         self._delete_main_framebuffer()
-        colour, depth, picture = (int(name) for name in glGenRenderbuffers(3))
-        for name, layout, size in ((colour, GL_RGBA8, drawing), (depth, GL_DEPTH_COMPONENT24, drawing),
-                                   (picture, GL_RGBA8, self.picture_size)):
+        colour, depth = (int(name) for name in glGenRenderbuffers(2))
+        for name, layout in ((colour, GL_RGBA8), (depth, GL_DEPTH_COMPONENT24)):
             glBindRenderbuffer(GL_RENDERBUFFER, name)
-            glRenderbufferStorage(GL_RENDERBUFFER, layout, *size)
-        self._main_fb_ms = _framebuffer(colour, depth)
-        self._main_fb = _framebuffer(picture, 0)
-        # pyrender's _delete_main_framebuffer frees these names (0 is ignored by GL).
-        self._main_cb_ms, self._main_db_ms, self._main_cb, self._main_db = colour, depth, picture, 0
+            glRenderbufferStorage(GL_RENDERBUFFER, layout, *drawing)
+        self._main_fb_ms = self._main_fb = _framebuffer(colour, depth)
+        # pyrender's _delete_main_framebuffer frees these names (0, and a second free, are ignored by GL).
+        self._main_cb_ms, self._main_db_ms, self._main_cb, self._main_db = colour, depth, 0, 0
         self._main_fb_dims = drawing
 
     def _read_main_framebuffer(self, scene, flags):
@@ -315,17 +321,18 @@ class TimedRenderer(pyrender.Renderer):
             self.readback_seconds += time.perf_counter() - t0
 
     def read_colour(self) -> np.ndarray:
-        """The picture's colour, shrunk from the drawing and read: (h, w, 4) RGBA, bottom row first."""
-        self.resolve()
-        return read_rgba(*self.picture_size)
-
-    def resolve(self) -> None:
-        """Shrink the drawing into the picture's framebuffer, and bind that for reading."""
+        """The picture's colour, read and shrunk from the drawing: (h, w, 4) RGBA, bottom row first."""
         glBindFramebuffer(GL_READ_FRAMEBUFFER, self._main_fb_ms)
-        glBindFramebuffer(GL_DRAW_FRAMEBUFFER, self._main_fb)
-        glBlitFramebuffer(0, 0, *self._main_fb_dims, 0, 0, *self.picture_size, GL_COLOR_BUFFER_BIT,
-                          GL_LINEAR if self.supersampling > 1 else GL_NEAREST)
-        glBindFramebuffer(GL_READ_FRAMEBUFFER, self._main_fb)
+        drawing = read_rgba(*self._main_fb_dims)
+        if self.supersampling == 1:
+            return drawing
+        width, height = self.picture_size
+        picture = np.empty((height, width, 4), dtype=np.uint8)
+        if self.supersampling == 2:
+            shrink_half(drawing.view(np.uint32)[..., 0], picture.view(np.uint32)[..., 0])
+        else:
+            shrink_two_thirds(drawing, picture)
+        return picture
 
     def read_color_buf(self) -> np.ndarray:
         """The window-system buffer (backends without framebuffer objects): RGBA, bottom row first."""

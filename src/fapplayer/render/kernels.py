@@ -1,4 +1,5 @@
-"""Per-frame vertex work in compiled loops (numba): smooth normals, lighting, interleaving.
+"""Per-frame work in compiled loops (numba): smooth normals, lighting, interleaving, and the
+2:1 shrink of a supersampled drawing.
 
 A few passes per part and frame, the last writing straight into the float32 buffer sent to the GPU:
 numpy's version of the same arithmetic makes a dozen temporary arrays per frame and took about
@@ -124,4 +125,50 @@ def interleave(vertices, scratch, vertex_index, origin, albedo, encode, out, col
                 k = int(x)
                 f = x - k
                 out[r, color_column + ch] = encode[k] * (1.0 - f) + encode[k + 1] * f
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def shrink_half(drawing, out):
+    """Each pixel of `out` (h, w) the rounded mean, channel by channel, of its 2x2 block of `drawing` (2h, 2w).
+
+    Pixels are four 8-bit channels packed in a uint32 (an RGBA image viewed as uint32): the
+    channels are summed two at a time in 16-bit lanes (4 x 255 + 2 fits), so the loop over
+    pixels vectorises (2.3 ms a frame at 640x480 channel by channel, against this).
+    """
+    even = numba.uint32(0x00FF00FF)
+    for y in range(out.shape[0]):
+        top, bottom = drawing[2 * y], drawing[2 * y + 1]
+        for x in range(out.shape[1]):
+            a, b, c, d = top[2 * x], top[2 * x + 1], bottom[2 * x], bottom[2 * x + 1]
+            low = (a & even) + (b & even) + (c & even) + (d & even) + numba.uint32(0x00020002)
+            high = ((a >> 8) & even) + ((b >> 8) & even) + ((c >> 8) & even) + ((d >> 8) & even) + numba.uint32(0x00020002)
+            out[y, x] = ((low >> 2) & even) | (((high >> 2) & even) << 8)
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def shrink_two_thirds(drawing, out):
+    """`out` (2h, 2w, c) uint8 the area mean of `drawing` (3h, 3w, c) uint8: each 3x3 block becomes 2x2.
+
+    An output pixel covers 1.5 drawing pixels along each axis, the whole of one and half of the
+    next: weights 2/3 and 1/3, so 4, 2, 2 and 1 ninths in a 2x2 footprint. The rounded division
+    by 9 is a multiply and shift ((v * 7282 + 32768) >> 16 equals (v + 4) // 9 for every sum up to 9 x 255).
+    """
+    scale, half, shift = numba.uint32(7282), numba.uint32(32768), numba.uint32(16)
+    for y in range(out.shape[0] // 2):
+        a, b, c = drawing[3 * y], drawing[3 * y + 1], drawing[3 * y + 2]
+        top, bottom = out[2 * y], out[2 * y + 1]
+        for x in range(out.shape[1] // 2):
+            for ch in range(out.shape[2]):
+                # Each column of the block, its three rows weighted 2:1:0 (upper) and 0:1:2 (lower).
+                al, am, ar = numba.uint32(a[3 * x, ch]), numba.uint32(a[3 * x + 1, ch]), numba.uint32(a[3 * x + 2, ch])
+                bl, bm, br = numba.uint32(b[3 * x, ch]), numba.uint32(b[3 * x + 1, ch]), numba.uint32(b[3 * x + 2, ch])
+                cl, cm, cr = numba.uint32(c[3 * x, ch]), numba.uint32(c[3 * x + 1, ch]), numba.uint32(c[3 * x + 2, ch])
+                ul, um, ur = al + al + bl, am + am + bm, ar + ar + br
+                dl, dm, dr = bl + cl + cl, bm + cm + cm, br + cr + cr
+                top[2 * x, ch] = ((ul + ul + um) * scale + half) >> shift
+                top[2 * x + 1, ch] = ((um + ur + ur) * scale + half) >> shift
+                bottom[2 * x, ch] = ((dl + dl + dm) * scale + half) >> shift
+                bottom[2 * x + 1, ch] = ((dm + dr + dr) * scale + half) >> shift
     return out

@@ -84,7 +84,7 @@ class Renderer:
         drawn = {name: part for name, part in face.parts.items() if part.role != "hidden"}
         self.hidden = frozenset(face.parts) - frozenset(drawn)
         keys = {name: draw_key(part, is_textured(part), part_alpha(part)) for name, part in drawn.items()}
-        drawing_side = max(width, height) * backend_module(self.backend).SUPERSAMPLING
+        drawing_side = int(max(width, height) * backend_module(self.backend).SUPERSAMPLING)
         self._shading: dict[str, PartShading] = {}
         self.parts: dict[str, GpuBatch] = {}  # part name -> the batch that draws it
         self.scene = pyrender.Scene(bg_color=(*self.background, 1.0))
