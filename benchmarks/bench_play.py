@@ -211,8 +211,8 @@ def main() -> int:
     print(f"  {'shade (normals, light, buffers; pose thread)':46s} {1000 * best.update_seconds / n:7.2f}")
     stages = [
         ("upload (glBufferSubData)", best.upload_seconds),
-        ("render (pyrender draw)", best.render_seconds),
-        ("read-back (pixels from the GPU)", best.readback_seconds),
+        ("draw (pyrender; triangles to the rasteriser)", best.render_seconds),
+        ("read-back (rasteriser's finish, read, shrink)", best.readback_seconds),
     ]
     for name, seconds in stages:
         print(f"  {name:46s} {1000 * seconds / n:7.2f}")

@@ -124,6 +124,23 @@ def test_a_frame_where_nothing_moved_is_not_drawn_again():
         assert r.frames_drawn == 3
 
 
+def test_pictures_drawn_one_ahead_match_frame_by_frame_rendering():
+    face = face_of([ball("a", (-1.2, 0, 0)), ball("b", (1.2, 0, 0), color=(0.2, 0.8, 0.2, 1), role="other")])
+    a, b = face.parts["a"].vertices, face.parts["b"].vertices
+    frames = [None, {"a": a + (0, 0.4, 0)}, {"a": a + (0, 0.4, 0)}, {"b": b - (0, 0.4, 0)}, None,
+              {"a": a}, {"a": a}, {"b": b}]
+    with Renderer(face, SIZE, background=BACKGROUND) as r:
+        one_by_one = [r.render(parts).copy() for parts in frames]
+    with Renderer(face, SIZE, background=BACKGROUND) as r:
+        ahead = list(r.pictures((parts, k) for k, parts in enumerate(frames)))
+        # Frames where nothing moved (2, 4, 6) are not drawn again; every frame gets its picture, in order.
+        assert (r.frames_rendered, r.frames_drawn) == (8, 5)
+    assert [k for _, k in ahead] == list(range(8))
+    for k, (picture, _) in enumerate(ahead):
+        assert np.array_equal(picture, one_by_one[k]), k
+    assert not np.array_equal(ahead[1][0], ahead[0][0]) and np.array_equal(ahead[7][0], ahead[0][0])
+
+
 def test_wrong_part_name_or_shape_is_an_error(ball_renderer):
     r, face = ball_renderer
     with pytest.raises(ValueError, match="unknown part"):

@@ -131,18 +131,18 @@ def test_2000_words_stream_with_flat_memory(tmp_path, monkeypatch, face_and_anim
     # Rendering the whole stream: traced memory between frames stays flat (a frame of 160x120
     # is 57.6 kB: 80 frames held would be 4.6 MB). Stopped after 100 frames: no file left.
     seen: list[int] = []
-    render = Renderer.render
+    submit = Renderer._submit  # where play's frames are drawn (Renderer.pictures)
 
     class Enough(Exception):
         pass
 
-    def counting_render(self, *args, **kwargs):
+    def counting_submit(self, *args, **kwargs):
         seen.append(tracemalloc.get_traced_memory()[0])
         if len(seen) == 100:
             raise Enough
-        return render(self, *args, **kwargs)
+        return submit(self, *args, **kwargs)
 
-    monkeypatch.setattr(Renderer, "render", counting_render)
+    monkeypatch.setattr(Renderer, "_submit", counting_submit)
     from fapplayer.player import play
 
     out = tmp_path / "long.mp4"

@@ -68,15 +68,15 @@ def test_a_failed_play_leaves_no_file(tmp_path, song, monkeypatch):
     from fapplayer.render import Renderer
 
     calls = {"n": 0}
-    original = Renderer.render
+    original = Renderer._submit  # where play's frames are drawn (Renderer.pictures)
 
-    def failing(self, parts=None):
+    def failing(self, slot):
         calls["n"] += 1
         if calls["n"] == 3:
             raise BackendError("simulated GL failure")
-        return original(self, parts)
+        return original(self, slot)
 
-    monkeypatch.setattr(Renderer, "render", failing)
+    monkeypatch.setattr(Renderer, "_submit", failing)
     out = tmp_path / "v.mp4"
     with pytest.raises(BackendError, match="simulated"):
         play(jaw_stream(range(6)), out, face=song, size=SIZE, progress=False)

@@ -161,8 +161,9 @@ def play(
             t_loop = time.perf_counter()
             poses = PosesAhead(animator, renderer, stream, counts)
             try:
-                for frame, count in poses:
-                    writer.write(renderer.render(frame), count)
+                # Each frame is drawn before the one before it is read back (Renderer.pictures).
+                for picture, count in renderer.pictures(poses):
+                    writer.write(picture, count)
                     bar.update(renderer.frames_rendered)
             finally:
                 poses.close()

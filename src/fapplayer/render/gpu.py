@@ -41,7 +41,10 @@ from OpenGL.GL import (  # noqa: E402
     glBindFramebuffer,
     glBindRenderbuffer,
     glBufferSubData,
+    glDeleteFramebuffers,
+    glDeleteRenderbuffers,
     glFinish,
+    glFlush,
     glFramebufferRenderbuffer,
     glGenFramebuffers,
     glGenRenderbuffers,
@@ -59,6 +62,8 @@ from .kernels import shrink_half, shrink_two_thirds  # noqa: E402
 
 #: Drawing size over picture size that read-back can shrink (an area mean each).
 SHRINKS = (1, 1.5, 2)
+#: Drawings a renderer keeps: one is read back while the next is drawn (Renderer.pictures).
+DRAWINGS = 2
 from .shading import PartShading  # noqa: E402
 
 
@@ -291,6 +296,9 @@ class TimedRenderer(pyrender.Renderer):
         # supersampled); past it the picture is drawn at its own size.
         limit = min(int(glGetIntegerv(GL_MAX_RENDERBUFFER_SIZE)), *(int(d) for d in glGetIntegerv(GL_MAX_VIEWPORT_DIMS)))
         factor = supersampling if max(width, height) * supersampling <= limit else 1
+        self.slot = 0
+        self._slots: list[tuple[int, int, int]] = []  # (framebuffer, colour, depth) of each drawing
+        self.deferred = False  # True: a draw only starts the rasteriser, and read_colour() collects it
         super().__init__(int(width * factor), int(height * factor))
         self.supersampling = factor
         self.picture_size = (int(width), int(height))
@@ -298,41 +306,58 @@ class TimedRenderer(pyrender.Renderer):
 
     def _configure_main_framebuffer(self):
         drawing = (self.viewport_width, self.viewport_height)
-        if self._main_fb is not None and self._main_fb_dims == drawing:
+        if self._slots and self._main_fb_dims == drawing:
             return
         self._delete_main_framebuffer()
-        colour, depth = (int(name) for name in glGenRenderbuffers(2))
-        for name, layout in ((colour, GL_RGBA8), (depth, GL_DEPTH_COMPONENT24)):
-            glBindRenderbuffer(GL_RENDERBUFFER, name)
-            glRenderbufferStorage(GL_RENDERBUFFER, layout, *drawing)
-        self._main_fb_ms = self._main_fb = _framebuffer(colour, depth)
-        # pyrender's _delete_main_framebuffer frees these names (0, and a second free, are ignored by GL).
-        self._main_cb_ms, self._main_db_ms, self._main_cb, self._main_db = colour, depth, 0, 0
+        for _ in range(DRAWINGS):
+            colour, depth = (int(name) for name in glGenRenderbuffers(2))
+            for name, layout in ((colour, GL_RGBA8), (depth, GL_DEPTH_COMPONENT24)):
+                glBindRenderbuffer(GL_RENDERBUFFER, name)
+                glRenderbufferStorage(GL_RENDERBUFFER, layout, *drawing)
+            self._slots.append((_framebuffer(colour, depth), colour, depth))
         self._main_fb_dims = drawing
+        self.use_slot(self.slot)
+
+    def _delete_main_framebuffer(self):
+        for framebuffer, colour, depth in getattr(self, "_slots", []):
+            glDeleteFramebuffers(1, [framebuffer])
+            glDeleteRenderbuffers(2, [colour, depth])
+        self._slots = []
+        self._main_fb = self._main_fb_ms = self._main_cb = self._main_db = self._main_cb_ms = self._main_db_ms = None
+        self._main_fb_dims = (None, None)
+
+    def use_slot(self, slot: int) -> None:
+        """Draw the next frames into drawing `slot` (0 or 1), and read back from it."""
+        self.slot = slot
+        if self._slots:
+            self._main_fb_ms = self._main_fb = self._slots[slot][0]
 
     def _read_main_framebuffer(self, scene, flags):
         if flags & (pyrender.RenderFlags.DEPTH_ONLY | pyrender.RenderFlags.RGBA):
             raise ValueError("this renderer reads back colour only (RGB), never depth or alpha")
+        if self.deferred:
+            glFlush()  # the rasteriser starts on this drawing; read_colour() collects it later
+            return None, None
         glFinish()  # the rasteriser's work counts as drawing, not as read-back
+        return self.read_colour(), None
+
+    def read_colour(self, slot: int | None = None) -> np.ndarray:
+        """The picture in drawing `slot` (default: the current one), read and shrunk: (h, w, 4) RGBA, bottom row first."""
         t0 = time.perf_counter()
         try:
-            return self.read_colour(), None
+            glBindFramebuffer(GL_READ_FRAMEBUFFER, self._slots[self.slot if slot is None else slot][0])
+            drawing = read_rgba(*self._main_fb_dims)
+            if self.supersampling == 1:
+                return drawing
+            width, height = self.picture_size
+            picture = np.empty((height, width, 4), dtype=np.uint8)
+            if self.supersampling == 2:
+                shrink_half(drawing.view(np.uint32)[..., 0], picture.view(np.uint32)[..., 0])
+            else:
+                shrink_two_thirds(drawing, picture)
+            return picture
         finally:
             self.readback_seconds += time.perf_counter() - t0
-
-    def read_colour(self) -> np.ndarray:
-        """The picture's colour, read and shrunk from the drawing: (h, w, 4) RGBA, bottom row first."""
-        glBindFramebuffer(GL_READ_FRAMEBUFFER, self._main_fb_ms)
-        drawing = read_rgba(*self._main_fb_dims)
-        if self.supersampling == 1:
-            return drawing
-        width, height = self.picture_size
-        picture = np.empty((height, width, 4), dtype=np.uint8)
-        if self.supersampling == 2:
-            shrink_half(drawing.view(np.uint32)[..., 0], picture.view(np.uint32)[..., 0])
-        else:
-            shrink_two_thirds(drawing, picture)
-        return picture
 
     def read_color_buf(self) -> np.ndarray:
         """The window-system buffer (backends without framebuffer objects): RGBA, bottom row first."""
