@@ -181,10 +181,10 @@ class Renderer:
 
         Each frame is drawn before the one before it is read back: reading back and shrinking a
         picture (CPU work in this thread) then overlaps with the rasteriser's threads drawing the
-        next one. Measured on the ICT head at 640x480: a bare loop so pipelined took 0.91 of the
-        time of drawing and reading each frame in turn. A frame in which nothing moved is not
-        drawn: it gets the picture before it (streams hold still between expressions, during
-        pauses in speech), the camera, lights and scene being fixed.
+        next one. Measured on the ICT head at 640x480, paired in one run: `play` made 1.05 times
+        the frames a second of drawing and reading each frame in turn. A frame in which nothing
+        moved is not drawn: it gets the picture before it (streams hold still between
+        expressions, during pauses in speech), the camera, lights and scene being fixed.
         """
         if self._gl is None:
             raise BackendError("the renderer is closed")
