@@ -23,3 +23,16 @@ def test_the_other_modules_reexport_the_same_classes():
     from fapplayer.dffd import DffdError, OutsideHullError
 
     assert DffdError is errors.DffdError and OutsideHullError is errors.OutsideHullError
+
+
+def test_an_unreadable_input_is_one_error_naming_what_it_should_be(tmp_path):
+    from fapplayer.speech.readers import read_pho
+    from fapplayer.stream import read_fap
+
+    for read, error, kind in ((read_fap, errors.FapFormatError, "a .fap stream"),
+                              (read_pho, errors.PhoneFormatError, "a phoneme timing file")):
+        with pytest.raises(error, match=f"is a directory, not {kind}") as folder:
+            read(tmp_path)
+        assert folder.value.path == str(tmp_path)
+        with pytest.raises(error, match="no such file"):
+            read(tmp_path / "missing")

@@ -6,6 +6,7 @@ built-in it matches, so that callers who know only Python's exceptions can catch
 from __future__ import annotations
 
 from os import PathLike
+from pathlib import Path
 
 
 class FapplayerError(Exception):
@@ -66,3 +67,15 @@ class SpeechError(FapplayerError, RuntimeError):
 
 class PhoneFormatError(FapplayerError, ValueError):
     """A phoneme timing file (MBROLA .pho, Praat TextGrid) that cannot be read."""
+
+
+def read_input(path: str | PathLike, error: type[FapplayerError], kind: str) -> bytes:
+    """The bytes of an input file; a missing file, a folder or a failed read raised as `error` (`kind`: what the file should be)."""
+    try:
+        return Path(path).read_bytes()
+    except FileNotFoundError:
+        raise error("no such file", path) from None
+    except IsADirectoryError:
+        raise error(f"is a directory, not {kind}", path) from None
+    except OSError as exc:
+        raise error(f"cannot read the file: {exc.strerror or exc}", path) from None

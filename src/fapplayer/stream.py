@@ -18,11 +18,10 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from itertools import repeat
 from os import PathLike
-from pathlib import Path
 
 import numpy as np
 
-from .errors import FapFormatError
+from .errors import FapFormatError, read_input
 from .output.files import write_text
 from .mpeg4.faps import FAPS, N_FAPS
 from .mpeg4.highlevel import HIGHLEVEL_FIELDS, HIGHLEVEL_NAMES, SELECTION_DEFAULTS
@@ -183,14 +182,7 @@ def _hold(values: np.ndarray, sent: np.ndarray) -> np.ndarray:
 
 def read_fap(path: str | PathLike, *, clamp: bool = False) -> FapStream:
     """Read a .fap stream; `clamp` brings out-of-range values into the standard range."""
-    try:
-        data = Path(path).read_bytes()
-    except FileNotFoundError:
-        raise FapFormatError("no such file", path) from None
-    except IsADirectoryError:
-        raise FapFormatError("is a directory, not a .fap stream", path) from None
-    except OSError as exc:
-        raise FapFormatError(f"cannot read the file: {exc.strerror or exc}", path) from None
+    data = read_input(path, FapFormatError, "a .fap stream")
     return parse_fap(data, source=str(path), clamp=clamp)
 
 

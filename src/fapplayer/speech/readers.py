@@ -20,21 +20,14 @@ import os
 import re
 from pathlib import Path
 
-from ..errors import PhoneFormatError
+from ..errors import PhoneFormatError, read_input
 from .phones import Phone
 
 PHONE_TIERS = ("phones", "phone", "phonemes", "phoneme", "segments", "segment")
 
 
 def _read_text(path: Path) -> str:
-    try:
-        data = path.read_bytes()
-    except FileNotFoundError:
-        raise PhoneFormatError("no such file", path) from None
-    except IsADirectoryError:
-        raise PhoneFormatError("is a directory, not a phoneme timing file", path) from None
-    except OSError as exc:
-        raise PhoneFormatError(f"cannot read the file: {exc.strerror or exc}", path) from None
+    data = read_input(path, PhoneFormatError, "a phoneme timing file")
     if data.startswith((b"\xfe\xff", b"\xff\xfe")):
         encoding = "utf-16"
     else:
