@@ -7,7 +7,8 @@ camera) at the same size with the same flags (FLAT: the Renderer lights vertices
 fapplayer/render/lighting.py) through pyrender's Renderer, with nothing deformed, lit, uploaded
 or encoded. It is timed three ways, each round:
 - "same read-back": the Renderer's own GL work (the picture drawn at 1.5 times its size,
-  colour read back as RGBA, the framebuffer's layout, and shrunk; see fapplayer/render/gpu.py). The ratio is then play's overhead alone. This is the figure the target applies to.
+  colour read back as RGBA, the framebuffer's layout, and shrunk; see fapplayer/render/gpu.py).
+  The ratio is then play's overhead alone. This is the figure the target applies to.
 - "pyrender colour": pyrender's own framebuffers (4x multisampled at the picture's size), colour
   only, read the way pyrender reads it (RGB, which makes Mesa repack every pixel).
 - "pyrender as shipped": pyrender's own read-back, what its OffscreenRenderer returns: it also

@@ -59,12 +59,12 @@ from scipy.sparse.csgraph import connected_components  # noqa: E402
 
 from ..face.model import FacePart  # noqa: E402
 from .kernels import shrink_half, shrink_two_thirds  # noqa: E402
+from .shading import PartShading  # noqa: E402
 
 #: Drawing size over picture size that read-back can shrink (an area mean each).
 SHRINKS = (1, 1.5, 2)
 #: Drawings a renderer keeps: one is read back while the next is drawn (Renderer.pictures).
 DRAWINGS = 2
-from .shading import PartShading  # noqa: E402
 
 
 class StreamedPrimitive(pyrender.Primitive):
@@ -227,7 +227,7 @@ def draw_batches(keys: dict[str, DrawKey]) -> list[list[str]]:
 
     pyrender's own work is about 0.35 ms of CPU per primitive and frame (binding, uniforms,
     state), as much as drawing a few thousand triangles on llvmpipe: the ICT head's 19 drawn
-    parts make 6 primitives.
+    parts make 5 primitives.
     """
     groups: dict[DrawKey, list[str]] = {}
     for name, key in keys.items():
@@ -272,13 +272,15 @@ class TimedRenderer(pyrender.Renderer):
     against 26 ms single-sampled, at 640x480 and at 160x120 alike), because multisampled
     triangles leave the rasteriser's fast paths. Drawing single-sampled at a larger size and
     averaging down costs far less, and smooths textures as well as edges. At 1.5 times the
-    width and height (each 3x3 block of the drawing becomes 2x2 pixels) a frame cost 0.76 of
-    one drawn at twice the size, paired in one run (benchmarks/bench_antialias.py), for a
-    picture 42 dB PSNR from it; 2x is kept for odd sizes, which 3:2 cannot divide. So `_main_fb_ms`, where pyrender's offscreen pass draws, is a plain
-    framebuffer of the drawing's size here (and `_main_fb`, pyrender's resolved copy, the same
-    one). The drawing is read back whole and shrunk on the CPU (kernels.py: 2 ms for 3:2 at
-    640x480, 0.2 ms for 2:1): GL's own linear blit cost 5 ms of CPU on llvmpipe, which draws it
-    as a textured quad, and could not make a 3:2 area mean.
+    width and height (each 3x3 block of the drawing becomes 2x2 pixels) a frame cost about 0.75
+    of one drawn at twice the size, paired in one run (benchmarks/bench_antialias.py), for a
+    picture 42 dB PSNR from it; 2x is kept for odd sizes, which 3:2 cannot divide. So
+    `_main_fb_ms`, where pyrender's offscreen pass draws, is a plain framebuffer of the
+    drawing's size here (and `_main_fb`, pyrender's resolved copy, the same one); there are two
+    (`DRAWINGS`), so that one can be read back while the next is drawn. The drawing is read back
+    whole and shrunk on the CPU (kernels.py: 2 ms for 3:2 at 640x480, 0.2 ms for 2:1): GL's own
+    linear blit cost 5 ms of CPU on llvmpipe, which draws it as a textured quad, and could not
+    make a 3:2 area mean.
 
     Read-back: pyrender's also reads and linearises the depth buffer (a few ms a frame at
     640x480 on a software rasteriser), which a video never uses, and there is no flag to skip

@@ -1,5 +1,5 @@
 """Per-frame work in compiled loops (numba): smooth normals, lighting, interleaving, and the
-2:1 shrink of a supersampled drawing.
+shrinking of a supersampled drawing into the picture (2:1 and 3:2).
 
 A few passes per part and frame, the last writing straight into the float32 buffer sent to the GPU:
 numpy's version of the same arithmetic makes a dozen temporary arrays per frame and took about
@@ -153,7 +153,8 @@ def shrink_two_thirds(drawing, out):
 
     An output pixel covers 1.5 drawing pixels along each axis, the whole of one and half of the
     next: weights 2/3 and 1/3, so 4, 2, 2 and 1 ninths in a 2x2 footprint. The rounded division
-    by 9 is a multiply and shift ((v * 7282 + 32768) >> 16 equals (v + 4) // 9 for every sum up to 9 x 255).
+    by 9 is a multiply and shift: (v * 7282 + 32768) >> 16 equals (v + 4) // 9 for every sum up
+    to 9 x 255 (tested).
     """
     scale, half, shift = numba.uint32(7282), numba.uint32(32768), numba.uint32(16)
     for y in range(out.shape[0] // 2):
