@@ -86,15 +86,18 @@ def add_render_arguments(parser, default_size: str) -> None:
     parser.add_argument("--quiet", action="store_true", help="no progress bar or summary line")
 
 
+def check_face_args(mesh: str | None, fdp: str | None) -> None:
+    """--fdp describes the feature points of --face: alone it is an error."""
+    if fdp and not mesh:
+        raise FapplayerError("--fdp needs --face MESH")
+
+
 def face_from_args(mesh: str | None, fdp: str | None):
     """The face of --face MESH (+ --fdp FDP), or the default head."""
     from .face import default_face, load_face
 
-    if mesh is None:
-        if fdp is not None:
-            raise FapplayerError("--fdp needs --face MESH")
-        return default_face()
-    return load_face(mesh, fdp)
+    check_face_args(mesh, fdp)
+    return default_face() if mesh is None else load_face(mesh, fdp)
 
 
 def face_inputs(mesh: str | None, fdp: str | None) -> dict[str, str | None]:
@@ -189,8 +192,7 @@ def _batch_settings(ns: argparse.Namespace) -> dict:
     """Typed item settings from parsed options."""
     from pathlib import Path
 
-    if ns.fdp and not ns.face:
-        raise FapplayerError("--fdp needs --face MESH")
+    check_face_args(ns.face, ns.fdp)
     return dict(face=Path(ns.face) if ns.face else None, fdp=Path(ns.fdp) if ns.fdp else None,
                 size=parse_size(ns.size), view=ns.view, background=parse_color(ns.background),
                 fps=ns.fps)

@@ -129,6 +129,12 @@ def write_failure(exc: BaseException, path: str | os.PathLike) -> FapplayerError
 _PARTIAL = re.compile(r"\..*\.partial-(\d+)-\d+(?:\..*)?")
 
 
+def _partial_writer(name: str) -> int | None:
+    """The id of the process that wrote a partial file (`partial_path`, or a name derived from one), else None."""
+    m = _PARTIAL.fullmatch(name)
+    return int(m.group(1)) if m else None
+
+
 def _alive(pid: int) -> bool:
     if pid == os.getpid():
         return True
@@ -156,8 +162,8 @@ def remove_stale_partials(folder: str | os.PathLike) -> list[Path]:
     except OSError:
         return removed
     for entry in entries:
-        m = _PARTIAL.fullmatch(entry.name)
-        if m is None or _alive(int(m.group(1))):
+        writer = _partial_writer(entry.name)
+        if writer is None or _alive(writer):
             continue
         try:
             if entry.is_dir(follow_symlinks=False):
@@ -197,8 +203,8 @@ def partials_of(path: str | os.PathLike, pid: int | None = None) -> list[Path]:
         return []
     found = []
     for name in names:
-        writer, dash, _ = name[len(prefix):].partition("-")
-        if dash and writer.isdigit() and (pid is None or int(writer) == pid):
+        writer = _partial_writer(name)
+        if writer is not None and (pid is None or writer == pid):
             found.append(p.parent / name)
     return sorted(found)
 
