@@ -55,3 +55,16 @@ def test_demo_writes_the_video_and_the_readme_pictures(tmp_path):
     assert sheet.shape[0] > 300 and sheet.shape[1] > 600
     anatomy = iio.imread(tmp_path / "anatomy.png")
     assert anatomy.shape[1] > 2.5 * anatomy.shape[0]  # four poses in a row
+
+
+def test_fdp_without_face_is_one_error_for_play_and_batch(tmp_path, capsys):
+    from conftest import cli_error
+
+    stream = tmp_path / "s.fap"
+    stream.write_text("2.1\n1 1 25 1\n" + "0 " * 68 + "\n0\n")
+    fdp = tmp_path / "head.fdp"
+    fdp.write_text("")
+    for argv in (["play", stream, "-o", tmp_path / "v.mp4", "--fdp", fdp],
+                 ["batch", stream, "-o", tmp_path / "out", "--fdp", fdp]):
+        assert "--fdp needs --face MESH" in cli_error(argv, capsys)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["head.fdp", "s.fap"]
