@@ -90,3 +90,16 @@ def test_fit_errors_are_one_line(tmp_path, capsys, extra, message):
     assert main(["fit", "-o", str(tmp_path / "x.glb"), *extra]) == 2
     err = capsys.readouterr().err
     assert message in err and err.count("\n") == 1 and "Traceback" not in err
+
+
+def test_targets_all_at_one_point_are_one_error_naming_the_file(tmp_path, capsys):
+    from conftest import cli_error
+
+    from fapplayer.face import default_face
+
+    # Nothing to align to (no size, no orientation): once an SVD that did not converge, exit 3.
+    targets = tmp_path / "t.json"
+    targets.write_text(json.dumps({k: [1.0, 2.0, 3.0] for k in default_face().feature_points}))
+    err = cli_error(["fit", targets, "-o", tmp_path / "x.obj"], capsys)
+    assert f"{targets}: expected targets spread over a face, found all 84 at one point (1, 2, 3)" in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["t.json"]

@@ -12,7 +12,7 @@ import signal
 import sys
 from collections.abc import Sequence
 
-from .errors import FapplayerError
+from .errors import FaceFormatError, FapplayerError
 
 # ---------------------------------------------------------------------------- arguments
 # "studio" is the renderer's own background (render.DEFAULT_BACKGROUND), looked up when asked
@@ -331,7 +331,12 @@ def _cmd_fit(args: argparse.Namespace) -> int:
     if not args.face and not args.no_identity:
         from .face.ict import ict_identity_modes
         modes = ict_identity_modes()
-    fitted = fit_face(face, targets, modes=modes)
+    try:
+        fitted = fit_face(face, targets, modes=modes)
+    except FaceFormatError as exc:
+        if exc.path is not None or args.targets is None:
+            raise
+        raise FaceFormatError(exc.reason, args.targets) from None  # a bad target: name the file it came from
     if pair is not None:
         fitted = photos.photo_texture(fitted, pair, photos.read_photo(args.front), photos.read_photo(args.side))
     mesh, fdp = write_face(fitted, args.output, args.fdp_out)

@@ -72,7 +72,12 @@ def _targets(face: FaceModel, targets: Mapping[str, object]) -> tuple[list[str],
         raise MissingFeaturePointsError(
             f"fitting needs at least 3 targets on feature points the face defines, found {len(ids)}"
             + (f" (the face has none of {', '.join(skipped)})" if skipped else ""))
-    return ids, np.array(points), skipped
+    points = np.array(points)
+    if not np.ptp(points, axis=0).any():
+        # No size or orientation to align to: the similarity's scale would be 0 and its inverse infinite.
+        x, y, z = points[0]
+        raise FaceFormatError(f"expected targets spread over a face, found all {len(ids)} at one point ({x:g}, {y:g}, {z:g})")
+    return ids, points, skipped
 
 
 def _keep_eyes_rigid(face, names, offset, rows, queries, moved, goal) -> None:
