@@ -26,6 +26,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
 from fapplayer.cli import face_from_args, parse_size  # noqa: E402
+from fapplayer.output.compare import compare_images  # noqa: E402
 from fapplayer.render import Renderer, select_backend  # noqa: E402
 
 
@@ -64,12 +65,6 @@ def renderer_drawing(face, size, factor: float | str) -> Renderer:
     return renderer
 
 
-def psnr(a: np.ndarray, b: np.ndarray) -> float:
-    """Peak signal-to-noise ratio of two uint8 pictures, in dB."""
-    mse = np.mean((a.astype(float) - b.astype(float)) ** 2)
-    return float("inf") if mse == 0 else 10 * np.log10(255.0 ** 2 / mse)
-
-
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--size", default="640x480")
@@ -102,7 +97,7 @@ def main() -> int:
         cpu, wall = 1000 * np.median(t, axis=0)
         print(f"  {name:15s} CPU {cpu:6.1f} ms  wall {wall:6.1f} ms per frame   "
               f"CPU / 2x {np.median(t[:, 0] / base[:, 0]):.3f}  wall / 2x {np.median(t[:, 1] / base[:, 1]):.3f}   "
-              f"PSNR against 2x {psnr(pictures[name], pictures['2x']):5.1f} dB")
+              f"PSNR against 2x {compare_images(pictures[name], pictures['2x']).psnr:5.1f} dB")
     for r in renderers.values():
         r.close()
     return 0
