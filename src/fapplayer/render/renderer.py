@@ -89,6 +89,7 @@ class Renderer:
         keys = {name: draw_key(part, is_textured(part), part_alpha(part)) for name, part in drawn.items()}
         drawing_side = int(max(width, height) * backend_module(self.backend).SUPERSAMPLING)
         self._shading: dict[str, PartShading] = {}
+        self.batches: list[GpuBatch] = []
         self.parts: dict[str, GpuBatch] = {}  # part name -> the batch that draws it
         self.scene = pyrender.Scene(bg_color=(*self.background, 1.0))
         for names in draw_batches(keys):
@@ -97,6 +98,7 @@ class Renderer:
             origin = points.mean(axis=0) if len(points) else np.zeros(3)
             shadings = [PartShading(part, self.lighting, origin) for part in parts]
             batch = GpuBatch(parts, shadings, keys[names[0]], drawing_side)
+            self.batches.append(batch)
             for name, shading in zip(names, shadings):
                 self._shading[name], self.parts[name] = shading, batch
             node_pose = np.eye(4)
@@ -132,7 +134,7 @@ class Renderer:
     @property
     def upload_seconds(self) -> float:
         """Time spent sending changed vertex buffers to the GPU."""
-        return sum(b.primitive.upload_seconds for b in {id(b): b for b in self.parts.values()}.values())
+        return sum(batch.primitive.upload_seconds for batch in self.batches)
 
     @property
     def readback_seconds(self) -> float:
