@@ -51,7 +51,9 @@ def test_a_signal_during_play_leaves_nothing_and_no_ffmpeg(tmp_path, signum, out
     folder = target.parent
     stream = tmp_path / "long.fap"  # long enough to be still playing when the signal comes
     _long_stream(stream)
-    proc = subprocess.Popen([sys.executable, "-m", "fapplayer", "play", str(stream), "-o", str(target),
+    # -X faulthandler: should the run hang while unwinding, SIGABRT below makes it print every
+    # thread's stack, and the failure says where it hung.
+    proc = subprocess.Popen([sys.executable, "-X", "faulthandler", "-m", "fapplayer", "play", str(stream), "-o", str(target),
                              "--size", "160x120", "--quiet"], env=env, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)
     try:
@@ -68,7 +70,12 @@ def test_a_signal_during_play_leaves_nothing_and_no_ffmpeg(tmp_path, signum, out
         assert proc.poll() is None, proc.stderr.read()
         helpers = _children(proc.pid)
         proc.send_signal(signum)
-        _, err = proc.communicate(timeout=180)  # a loaded machine (load 10 on 2 cores) is slow to unwind
+        try:
+            _, err = proc.communicate(timeout=180)  # a loaded machine (load 10 on 2 cores) is slow to unwind
+        except subprocess.TimeoutExpired:
+            proc.send_signal(signal.SIGABRT)
+            _, err = proc.communicate(timeout=60)
+            pytest.fail(f"the run did not stop within 180 s of {signal.Signals(signum).name}; its threads:\n{err}")
     finally:
         if proc.poll() is None:
             proc.kill()
