@@ -41,7 +41,7 @@ def msaa_renderer_class():
     class Multisampled(TimedRenderer):
         _configure_main_framebuffer = pyrender.Renderer._configure_main_framebuffer
 
-        def read_colour(self, slot=None):  # one drawing: pyrender's own framebuffers
+        def read_drawing(self, slot=None):  # one drawing: pyrender's own framebuffers
             width, height = self._main_fb_dims
             glBindFramebuffer(GL_READ_FRAMEBUFFER, self._main_fb_ms)
             glBindFramebuffer(GL_DRAW_FRAMEBUFFER, self._main_fb)

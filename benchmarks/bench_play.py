@@ -7,8 +7,9 @@ camera) at the same size with the same flags (FLAT: the Renderer lights vertices
 fapplayer/render/lighting.py) through pyrender's Renderer, with nothing deformed, lit, uploaded
 or encoded. It is timed three ways, each round:
 - "same read-back": the Renderer's own GL work (the picture drawn at 1.5 times its size,
-  colour read back as RGBA, the framebuffer's layout, and shrunk; see fapplayer/render/gpu.py).
-  The ratio is then play's overhead alone. This is the figure the target applies to.
+  colour read back as RGBA, the framebuffer's layout, and shrunk; see fapplayer/render/gpu.py),
+  all in the drawing thread (play shrinks in its writer's thread: render.Drawing). The ratio is
+  then play's overhead alone. This is the figure the target applies to.
 - "pyrender colour": pyrender's own framebuffers (4x multisampled at the picture's size), colour
   only, read the way pyrender reads it (RGB, which makes Mesa repack every pixel).
 - "pyrender as shipped": pyrender's own read-back, what its OffscreenRenderer returns: it also
@@ -213,12 +214,12 @@ def main() -> int:
     stages = [
         ("upload (glBufferSubData)", best.upload_seconds),
         ("draw (pyrender; triangles to the rasteriser)", best.render_seconds),
-        ("read-back (rasteriser's finish, read, shrink)", best.readback_seconds),
+        ("read-back (rasteriser's finish, read)", best.readback_seconds),
     ]
     for name, seconds in stages:
         print(f"  {name:46s} {1000 * seconds / n:7.2f}")
     print(f"  {'sum in the render thread':46s} {1000 * sum(s for _, s in stages) / n:7.2f}")
-    print(f"  {'encode (writer thread + ffmpeg, overlapped)':46s} {1000 * best.encode_seconds / n:7.2f}")
+    print(f"  {'shrink + encode (writer thread, ffmpeg)':46s} {1000 * best.encode_seconds / n:7.2f}")
     print(f"  {'wall clock per frame (loop)':46s} {1000 * best.loop_seconds / n:7.2f}")
     print(f"  {'bare loop per frame (same read-back)':46s} {1000 / bare[BASELINES[0]][k]:7.2f}")
     return 0

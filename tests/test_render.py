@@ -4,6 +4,7 @@ from __future__ import annotations
 import subprocess
 import sys
 import textwrap
+import threading
 
 import numpy as np
 import pytest
@@ -139,6 +140,18 @@ def test_pictures_drawn_one_ahead_match_frame_by_frame_rendering():
     for k, (picture, _) in enumerate(ahead):
         assert np.array_equal(picture, one_by_one[k]), k
     assert not np.array_equal(ahead[1][0], ahead[0][0]) and np.array_equal(ahead[7][0], ahead[0][0])
+    # Drawings made into pictures later, in another thread (as play's writer does), once the
+    # renderer has drawn on into both of its framebuffers and closed: the same pictures.
+    with Renderer(face, SIZE, background=BACKGROUND) as r:
+        drawings = list(r.drawings((parts, k) for k, parts in enumerate(frames)))
+    assert drawings[2][0] is drawings[1][0]  # a frame that holds still shares the drawing before it
+    made = {}
+    worker = threading.Thread(target=lambda: made.update({k: d.picture() for d, k in drawings}))
+    worker.start()
+    worker.join()
+    for k in range(8):
+        assert np.array_equal(made[k], one_by_one[k]), k
+        assert not made[k].flags.writeable
 
 
 def test_wrong_part_name_or_shape_is_an_error(ball_renderer):
@@ -248,11 +261,12 @@ def test_shrinking_kernels_are_area_means():
     shrink_half(drawing.view(np.uint32)[..., 0], half.view(np.uint32)[..., 0])
     blocks = wide.reshape(18, 2, 24, 2, 4).sum(axis=(1, 3))
     assert np.array_equal(half, (blocks + 2) // 4)
-    thirds = np.empty((24, 32, 4), np.uint8)
+    thirds = np.empty((24, 32, 3), np.uint8)
     shrink_two_thirds(drawing, thirds)
+    thirds = thirds[::-1]  # the drawing is bottom row first, the picture top row first
     # Each output pixel covers 1.5 x 1.5 drawing pixels: weights 2/3 and 1/3 along each axis.
     weights = np.array([[2, 1, 0], [0, 1, 2]])
-    sums = np.einsum("ai,YiXjc,bj->YaXbc", weights, wide.reshape(12, 3, 16, 3, 4), weights).reshape(24, 32, 4)
+    sums = np.einsum("ai,YiXjc,bj->YaXbc", weights, wide.reshape(12, 3, 16, 3, 4), weights).reshape(24, 32, 4)[..., :3]
     assert np.array_equal(thirds, (sums + 4) // 9)
     assert (thirds[0, 0] == 255).all() and (half[0, 0] == 255).all()
     # The multiply-and-shift division by 9 holds for every possible sum, not only these.

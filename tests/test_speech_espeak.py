@@ -131,7 +131,7 @@ def test_2000_words_stream_with_flat_memory(tmp_path, monkeypatch, face_and_anim
     # Rendering the whole stream: traced memory between frames stays flat (a frame of 160x120
     # is 57.6 kB: 80 frames held would be 4.6 MB). Stopped after 100 frames: no file left.
     seen: list[int] = []
-    submit = Renderer._submit  # where play's frames are drawn (Renderer.pictures)
+    submit = Renderer._submit  # where play's frames are drawn (Renderer.drawings)
 
     class Enough(Exception):
         pass

@@ -228,6 +228,32 @@ def test_frames_of_the_wrong_size_are_refused(tmp_path):
         open_writer(tmp_path / "odd.mp4", (161, 120), 25)
 
 
+def test_a_frame_made_in_the_writers_thread_is_written_and_checked(tmp_path):
+    import threading
+
+    threads = []
+
+    def made(rgb, shape=None):
+        def make():
+            threads.append(threading.current_thread())
+            return frame(rgb) if shape is None else np.zeros(shape, np.uint8)
+        return make
+
+    out = tmp_path / "v.mp4"
+    with open_writer(out, SIZE, 25) as w:
+        w.write(made(COLOURS[0]))
+        w.write(made(COLOURS[1]), repeat=2)
+    frames = read_mp4(out)
+    assert len(frames) == 3 and threads and threading.main_thread() not in threads
+    for got, want in zip(frames, [COLOURS[0], COLOURS[1], COLOURS[1]]):
+        assert np.abs(got[60:, 40:].reshape(-1, 3).mean(axis=0) - want).max() < 12
+    # A made frame of the wrong size fails the writer (at the next write or at the end) and leaves nothing.
+    with pytest.raises(OutputError, match="120x160x3"):
+        with open_writer(tmp_path / "bad.mp4", SIZE, 25) as w:
+            w.write(made(COLOURS[0], shape=(10, 10, 3)))
+    assert leftovers(tmp_path) == [] and not (tmp_path / "bad.mp4").exists()
+
+
 def test_progress_bar_only_on_a_terminal(monkeypatch):
     import io
 

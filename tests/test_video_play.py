@@ -68,7 +68,7 @@ def test_a_failed_play_leaves_no_file(tmp_path, song, monkeypatch):
     from fapplayer.render import Renderer
 
     calls = {"n": 0}
-    original = Renderer._submit  # where play's frames are drawn (Renderer.pictures)
+    original = Renderer._submit  # where play's frames are drawn (Renderer.drawings)
 
     def failing(self, slot):
         calls["n"] += 1

@@ -42,8 +42,8 @@ class PlayResult:
     update_seconds: float  # normals, lighting and vertex buffers for the GPU (in the pose thread, overlapped)
     upload_seconds: float  # glBufferSubData of changed parts
     render_seconds: float  # drawing (pyrender's pass, without upload and read-back)
-    readback_seconds: float  # pixels back from the GPU
-    encode_seconds: float  # writer thread (ffmpeg pipe, PNG/GIF compression), overlapped
+    readback_seconds: float  # pixels back from the GPU (the drawing, before it is shrunk)
+    encode_seconds: float  # writer thread (shrinking the drawing, ffmpeg pipe, PNG/GIF compression), overlapped
     warnings: list[str] = field(default_factory=list)
 
     @property
@@ -161,9 +161,10 @@ def play(
             t_loop = time.perf_counter()
             poses = PosesAhead(animator, renderer, stream, counts)
             try:
-                # Each frame is drawn before the one before it is read back (Renderer.pictures).
-                for picture, count in renderer.pictures(poses):
-                    writer.write(picture, count)
+                # Each frame is drawn before the one before it is read back (Renderer.drawings),
+                # and shrunk into its picture in the writer's thread.
+                for drawing, count in renderer.drawings(poses):
+                    writer.write(drawing.picture, count)
                     bar.update(renderer.frames_rendered)
             finally:
                 poses.close()

@@ -16,6 +16,7 @@ import tempfile
 import threading
 import time
 import wave
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -121,7 +122,7 @@ class FrameWriter:
         self.size = (int(size[0]), int(size[1]))
         self.fps = check_fps(fps)
         self.frames_written = 0  # output frames (repeats counted)
-        self.encode_seconds = 0.0  # time the writer thread spent encoding/writing
+        self.encode_seconds = 0.0  # time the writer thread spent making (callable frames), encoding and writing
         self.warnings: list[str] = []
         self._queue: queue.Queue = queue.Queue(maxsize=QUEUE_FRAMES)
         self._error: BaseException | None = None
@@ -157,6 +158,9 @@ class FrameWriter:
             frame, repeat = item
             t0 = time.perf_counter()
             try:
+                if callable(frame):
+                    frame = frame()
+                    self._check_frame(frame)
                 self._encode(frame, repeat)
             except BaseException as exc:  # noqa: BLE001 - handed to the producer thread
                 self._error = exc
@@ -166,20 +170,29 @@ class FrameWriter:
         if self._error is not None:
             raise write_failure(self._error, self.path)
 
-    def write(self, frame: np.ndarray, repeat: int = 1) -> None:
-        """Queue an (h, w, 3) uint8 frame shown for `repeat` output frames (0: dropped); do not change it afterwards."""
+    def write(self, frame: np.ndarray | Callable[[], np.ndarray], repeat: int = 1) -> None:
+        """Queue an (h, w, 3) uint8 frame shown for `repeat` output frames (0: dropped); do not change it afterwards.
+
+        `frame` may also be a function that makes the frame, called once in the writer's thread
+        (`play` passes render.Drawing.picture: the shrink of a supersampled drawing then runs
+        there, off the thread that draws).
+        """
         if self._closed:
             raise OutputError("writer is closed", self.path)
         self._raise_if_failed()
-        h, w = frame.shape[:2]
-        if (w, h) != self.size or frame.dtype != np.uint8 or frame.ndim != 3 or frame.shape[2] != 3:
-            raise OutputError(f"frame must be {self.size[1]}x{self.size[0]}x3 uint8, got {frame.shape} {frame.dtype}", self.path)
+        if not callable(frame):
+            self._check_frame(frame)
         if repeat <= 0:
             return
         # Neither copied nor made contiguous here, in the drawing thread: Renderer.render returns
         # a read-only view of each frame's own read-back buffer, and the writer's thread reads it.
         self._queue.put((frame, int(repeat)))
         self.frames_written += int(repeat)
+
+    def _check_frame(self, frame: np.ndarray) -> None:
+        h, w = frame.shape[:2]
+        if (w, h) != self.size or frame.dtype != np.uint8 or frame.ndim != 3 or frame.shape[2] != 3:
+            raise OutputError(f"frame must be {self.size[1]}x{self.size[0]}x3 uint8, got {frame.shape} {frame.dtype}", self.path)
 
     def _stop_thread(self) -> None:
         self._queue.put(None)

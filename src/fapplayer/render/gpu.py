@@ -278,7 +278,8 @@ class TimedRenderer(pyrender.Renderer):
     `_main_fb_ms`, where pyrender's offscreen pass draws, is a plain framebuffer of the
     drawing's size here (and `_main_fb`, pyrender's resolved copy, the same one); there are two
     (`DRAWINGS`), so that one can be read back while the next is drawn. The drawing is read back
-    whole and shrunk on the CPU (kernels.py: 2 ms for 3:2 at 640x480, 0.2 ms for 2:1): GL's own
+    whole and shrunk on the CPU (`shrink`, which needs no GL and so can run in another thread;
+    kernels.py: 2 ms for 3:2 at 640x480, 0.2 ms for 2:1): GL's own
     linear blit cost 5 ms of CPU on llvmpipe, which draws it as a textured quad, and could not
     make a 3:2 area mean.
 
@@ -286,7 +287,7 @@ class TimedRenderer(pyrender.Renderer):
     640x480 on a software rasteriser), which a video never uses, and there is no flag to skip
     it. Colour is asked for as RGBA, the framebuffer's own layout: asked for RGB, Mesa repacks
     every pixel (2.4 to 8 ms more CPU a frame at 640x480). Rows come bottom first, as GL stores
-    them; the Renderer turns them the right way up with a view, not a copy.
+    them; `shrink` turns them the right way up.
     """
 
     def __init__(self, width: int, height: int, supersampling: float = 1):
@@ -300,7 +301,7 @@ class TimedRenderer(pyrender.Renderer):
         factor = supersampling if max(width, height) * supersampling <= limit else 1
         self.slot = 0
         self._slots: list[tuple[int, int, int]] = []  # (framebuffer, colour, depth) of each drawing
-        self.deferred = False  # True: a draw only starts the rasteriser, and read_colour() collects it
+        self.deferred = False  # True: a draw only starts the rasteriser, and read_drawing() collects it
         super().__init__(int(width * factor), int(height * factor))
         self.supersampling = factor
         self.picture_size = (int(width), int(height))
@@ -338,28 +339,38 @@ class TimedRenderer(pyrender.Renderer):
         if flags & (pyrender.RenderFlags.DEPTH_ONLY | pyrender.RenderFlags.RGBA):
             raise ValueError("this renderer reads back colour only (RGB), never depth or alpha")
         if self.deferred:
-            glFlush()  # the rasteriser starts on this drawing; read_colour() collects it later
+            glFlush()  # the rasteriser starts on this drawing; read_drawing() collects it later
             return None, None
         glFinish()  # the rasteriser's work counts as drawing, not as read-back
         return self.read_colour(), None
 
-    def read_colour(self, slot: int | None = None) -> np.ndarray:
-        """The picture in drawing `slot` (default: the current one), read and shrunk: (h, w, 4) RGBA, bottom row first."""
+    def read_drawing(self, slot: int | None = None) -> np.ndarray:
+        """Drawing `slot` (default: the current one) as read back: (H, W, 4) RGBA at the drawing's size, bottom row first."""
         t0 = time.perf_counter()
         try:
             glBindFramebuffer(GL_READ_FRAMEBUFFER, self._slots[self.slot if slot is None else slot][0])
-            drawing = read_rgba(*self._main_fb_dims)
-            if self.supersampling == 1:
-                return drawing
-            width, height = self.picture_size
-            picture = np.empty((height, width, 4), dtype=np.uint8)
-            if self.supersampling == 2:
-                shrink_half(drawing.view(np.uint32)[..., 0], picture.view(np.uint32)[..., 0])
-            else:
-                shrink_two_thirds(drawing, picture)
-            return picture
+            return read_rgba(*self._main_fb_dims)
         finally:
             self.readback_seconds += time.perf_counter() - t0
+
+    def shrink(self, drawing: np.ndarray) -> np.ndarray:
+        """The picture of a drawing from `read_drawing` (or `read_color_buf`): (h, w, 3) uint8 RGB, top row first.
+
+        CPU work only, into a new array (or a view of `drawing`, drawn at the picture's size): it
+        may run in any thread, after the drawing's slot is reused.
+        """
+        if self.supersampling == 1:
+            return drawing[::-1, :, :3]  # GL's rows run bottom to top: a view turns them, without a copy
+        width, height = self.picture_size
+        if self.supersampling == 2:
+            picture = np.empty((height, width, 4), dtype=np.uint8)
+            shrink_half(drawing.view(np.uint32)[..., 0], picture.view(np.uint32)[..., 0])
+            return picture[::-1, :, :3]
+        return shrink_two_thirds(drawing, np.empty((height, width, 3), dtype=np.uint8))
+
+    def read_colour(self, slot: int | None = None) -> np.ndarray:
+        """The picture in drawing `slot` (default: the current one), read and shrunk: (h, w, 3) RGB, top row first."""
+        return self.shrink(self.read_drawing(slot))
 
     def read_color_buf(self) -> np.ndarray:
         """The window-system buffer (backends without framebuffer objects): RGBA, bottom row first."""
@@ -385,5 +396,8 @@ def _framebuffer(colour: int, depth: int) -> int:
 
 def read_rgba(width: int, height: int) -> np.ndarray:
     """The bound read framebuffer as a new (height, width, 4) uint8 array, bottom row first."""
-    pixels = glReadPixels(0, 0, width, height, GL_RGBA, GL_UNSIGNED_BYTE)
-    return np.frombuffer(pixels, dtype=np.uint8).reshape(height, width, 4)
+    # Read into an array of our own: left to allocate, PyOpenGL copies the pixels once more into
+    # a bytes object (a 2.7 MB copy a frame at 960x720, in the drawing thread).
+    pixels = np.empty((height, width, 4), dtype=np.uint8)
+    glReadPixels(0, 0, width, height, GL_RGBA, GL_UNSIGNED_BYTE, pixels)
+    return pixels

@@ -1,8 +1,9 @@
 """Renderer: one offscreen pyrender context and one scene for a whole stream of poses."""
 from __future__ import annotations
 
+import threading
 import time
-from collections.abc import Iterable, Iterator, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass
 from typing import TypeVar
 
@@ -46,6 +47,29 @@ class PreparedFrame:
     seconds: float
 
 
+class Drawing:
+    """One frame as drawn and read back, made into its picture when first asked for, in any thread.
+
+    The drawing is supersampled (gpu.TimedRenderer); shrinking it to the picture is CPU work that
+    needs no GL, so `play` asks for the picture in the writer's thread, off the thread that draws.
+    """
+
+    def __init__(self, rgba: np.ndarray, shrink: Callable[[np.ndarray], np.ndarray]):
+        self._rgba: np.ndarray | None = rgba
+        self._shrink = shrink
+        self._picture: np.ndarray | None = None
+        self._lock = threading.Lock()
+
+    def picture(self) -> np.ndarray:
+        """(h, w, 3) uint8 RGB, top row first: a read-only view, the same one at every call."""
+        with self._lock:
+            if self._picture is None:
+                picture = self._shrink(self._rgba)
+                picture.flags.writeable = False
+                self._picture, self._rgba = picture, None
+            return self._picture
+
+
 class Renderer:
     """Offscreen renderer of one face: `render(parts)` -> (h, w, 3) uint8 RGB (read-only)."""
 
@@ -68,7 +92,7 @@ class Renderer:
         self.background = tuple(float(c) for c in background[:3])
         self.frames_rendered = 0  # pictures returned by render()
         self.frames_drawn = 0  # of those, drawn by GL (the rest repeat the last, nothing having moved)
-        self._last_picture: np.ndarray | None = None
+        self._last_drawing: Drawing | None = None
         self._moved = False  # a part was given new positions since the last draw
         self.render_seconds = 0.0  # pyrender's render call, including upload and read-back
         self.update_seconds = 0.0  # normals, lighting and interleaving of changed parts (prepare), on the CPU
@@ -179,13 +203,19 @@ class Renderer:
 
     def pictures(self, frames: Iterable[tuple[Mapping[str, np.ndarray] | PreparedFrame | None, T]]
                  ) -> Iterator[tuple[np.ndarray, T]]:
-        """`render` for each (parts, payload) in turn, yielding (picture, payload) in the same order.
+        """`render` for each (parts, payload) in turn, yielding (picture, payload) in the same order (see `drawings`)."""
+        for drawing, payload in self.drawings(frames):
+            yield drawing.picture(), payload
 
-        Each frame is drawn before the one before it is read back: reading back and shrinking a
-        picture (CPU work in this thread) then overlaps with the rasteriser's threads drawing the
-        next one. Measured on the ICT head at 640x480, paired in one run: `play` made 1.05 times
-        the frames a second of drawing and reading each frame in turn. A frame in which nothing
-        moved is not drawn: it gets the picture before it (streams hold still between
+    def drawings(self, frames: Iterable[tuple[Mapping[str, np.ndarray] | PreparedFrame | None, T]]
+                 ) -> Iterator[tuple[Drawing, T]]:
+        """Draw each (parts, payload) in turn, yielding (Drawing, payload) in the same order.
+
+        Each frame is drawn before the one before it is read back: reading back a drawing (CPU
+        work in this thread) then overlaps with the rasteriser's threads drawing the next one.
+        Measured on the ICT head at 640x480, paired in one run: `play` made 1.05 times the
+        frames a second of drawing and reading each frame in turn. A frame in which nothing
+        moved is not drawn: it gets the drawing before it (streams hold still between
         expressions, during pauses in speech), the camera, lights and scene being fixed.
         """
         if self._gl is None:
@@ -195,12 +225,12 @@ class Renderer:
         slot = self._gl.slot
         for parts, payload in frames:
             self.update(parts)
-            if not (self._moved or (self._last_picture is None and not waiting)):
+            if not (self._moved or (self._last_drawing is None and not waiting)):
                 if waiting:
                     waiting.append(payload)
                 else:
                     self.frames_rendered += 1
-                    yield self._last_picture, payload
+                    yield self._last_drawing, payload
                 continue
             if pipelined:
                 slot = 1 - slot
@@ -229,8 +259,8 @@ class Renderer:
         self.frames_drawn += 1
         self.render_seconds += time.perf_counter() - t0
 
-    def _collect(self, slot: int | None, payloads: list) -> Iterator[tuple[np.ndarray, object]]:
-        """The picture of drawing `slot` (None: draw and read now, without framebuffers) for each payload."""
+    def _collect(self, slot: int | None, payloads: list) -> Iterator[tuple[Drawing, object]]:
+        """The drawing in `slot` (None: draw and read now, without framebuffers) for each payload."""
         t0 = time.perf_counter()
         try:
             if slot is None:
@@ -241,26 +271,22 @@ class Renderer:
                 self.frames_drawn += 1
             else:
                 self._platform.make_current()
-                rgba = self._gl.read_colour(slot)
+                rgba = self._gl.read_drawing(slot)
         except Exception as exc:
             raise BackendError(f"rendering frame {self.frames_rendered} failed: {type(exc).__name__}: {exc}") from None
         self.render_seconds += time.perf_counter() - t0
-        # GL's rows run bottom to top; a view turns them, and drops alpha, without a copy
-        # (copying into RGB took 2.4 ms a frame at 640x480, in the drawing thread).
-        picture = rgba[::-1, :, :3]
-        picture.flags.writeable = False
-        self._check_drawn(picture)
-        self._last_picture = picture
+        self._check_drawn(rgba)
+        drawing = self._last_drawing = Drawing(rgba, self._gl.shrink)
         for payload in payloads:
             self.frames_rendered += 1
-            yield picture, payload
+            yield drawing, payload
 
     def _check_drawn(self, image: np.ndarray) -> None:
-        """A frame of pure background means the GL backend failed: never pass it on silently."""
+        """A drawing (any size, RGB or RGBA) of pure background means the GL backend failed: never pass it on."""
         # About 5000 pixels evenly spread tell a face from an empty frame at any size, for a
         # fraction of a millisecond (this runs on every frame, in the drawing thread).
         step = max(1, int(np.sqrt(image.shape[0] * image.shape[1] / 5000)))
-        sample = image[::step, ::step].astype(np.int16)
+        sample = image[::step, ::step, :3].astype(np.int16)
         drawn = np.abs(sample - self._bg_u8).max(axis=2) > 12
         if drawn.mean() < MIN_DRAWN_SHARE:
             raise BackendError(
