@@ -181,6 +181,35 @@ def test_lashes_follow_the_lids():
     assert np.median(drop) > 0.5 * 1024 * anim.face.fapu.IRISD
 
 
+def test_lashes_tip_with_their_lid_round_the_eyeball():
+    from fapplayer.animate.anatomy import ride_lid
+
+    anim = animator("ict")
+    lash = anim.face.parts["l_lashes"].vertices
+    upper = lash[:, 1] > anim.face.feature_point("3.1")[1]
+    _, _, anchor, anchor_rest, offset, centre = next(entry for entry in anim._lashes if entry[0] is anim._parts["l_lashes"])
+    # An unmoved lid vertex leaves its lashes where they are (a neutral pose is bit-exact apart).
+    np.testing.assert_allclose(ride_lid(anchor_rest, anchor_rest, offset, centre, np.empty_like(lash)), lash, atol=1e-12)
+    pose = anim.pose(values(f19=1024))
+    now, skin_now = pose.parts["l_lashes"], skin(anim, pose)
+    # Each lash vertex keeps its distance from the lid vertex it grows from...
+    tip = np.linalg.norm(offset, axis=1) > 0.5 * np.linalg.norm(offset, axis=1).max()
+    np.testing.assert_allclose(np.linalg.norm(now - skin_now[anchor], axis=1), np.linalg.norm(offset, axis=1), rtol=1e-9)
+    # ...and the offset turns about the eyeball's horizontal axis by the angle its lid vertex went
+    # round it: a closing upper lid tips its lashes' ends down and back, not only down.
+    def angle(points):
+        rel = points - centre
+        return np.arctan2(rel[:, 1], rel[:, 2])
+    lid_turn = angle(skin_now[anchor]) - angle(anchor_rest)
+    offset_now = now - skin_now[anchor]
+    lash_turn = np.arctan2(offset_now[:, 1], offset_now[:, 2]) - np.arctan2(offset[:, 1], offset[:, 2])
+    sel = upper & tip
+    assert np.median(-lid_turn[sel]) > 0.3  # the lid closed by a good angle (radians, downwards)
+    np.testing.assert_allclose(lash_turn[sel], lid_turn[sel], atol=1e-9)
+    translated = lash + skin_now[anchor] - anchor_rest  # where plain translation would put them
+    assert np.median(now[sel, 2] - translated[sel, 2]) < -0.05 * np.linalg.norm(offset[sel], axis=1).mean()
+
+
 def test_brows_move_the_skin_above_them_but_not_the_upper_forehead(anim):
     fp = anim.face.positions()
     pose = anim.pose(values(f31=300, f32=300, f33=300, f34=300, f35=300, f36=300))

@@ -157,6 +157,24 @@ def test_lashes_follow_their_lids_and_hidden_parts_are_not_drawn(anim, head):
         assert not {n for n, p in head.parts.items() if p.role == "hidden"} & set(r.parts)
 
 
+def test_lashes_are_strands_with_gaps_not_a_band(head):
+    alpha = np.asarray(head.parts["l_lashes"].texture)[..., 3].astype(float) / 255
+    assert head.parts["r_lashes"].texture is head.parts["l_lashes"].texture  # one image, one draw batch
+    # Sample the texture where each side's cards are: along the card a third of the way from the
+    # root, strands (nearly opaque) alternate with clear gaps.
+    h, w = alpha.shape
+    for name in ("l_lashes", "r_lashes"):
+        part = head.parts[name]
+        arrays = part.render_arrays()
+        cols = np.clip((arrays.uv[:, 0] * w).astype(int), 0, w - 1)
+        rows = np.clip(((1 - arrays.uv[:, 1]) * h).astype(int), 0, h - 1)
+        covered = alpha[rows, cols]
+        assert covered.max() > 0.8 and np.mean(covered < 0.05) > 0.3, name
+    upper_share = np.mean(alpha[: h // 2] > 0.3)  # the upper lid's cards sit at the top of the image
+    lower_share = np.mean(alpha[h // 2:] > 0.3)
+    assert 0.03 < upper_share < 0.5 and lower_share < 0.6 * upper_share
+
+
 def test_pupil_dilation_keeps_the_limbus(anim, head):
     v = np.zeros(68)
     v[28] = 300.0

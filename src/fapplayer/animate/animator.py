@@ -10,7 +10,7 @@ from ..face import FaceModel
 from ..mpeg4 import FAPS
 from ..face.roles import is_mouth_cavity
 from . import kernels
-from .anatomy import jaw_hinge, jaw_weights, lid_slide, neck_shares, welded_graph
+from .anatomy import jaw_hinge, jaw_weights, lid_slide, neck_shares, ride_lid, welded_graph
 from .highlevel import highlevel_values
 from .lowlevel import N_FAPS, PointMotion, describe_fill, fill_plan, unit_vectors
 from .rig import build_rig
@@ -231,8 +231,9 @@ class Animator:
                 self._lid_limits.append((f_up - 1, f_lo - 1, (fp[up][1] - fp[lo][1]) / self.face.fapu.IRISD))
 
     def _setup_lashes(self) -> None:
-        """Each lash vertex follows the deformed skin vertex nearest it (where its strip grows):
-        on a lid margin if the rig found them, else in a lid region, so that lashes ride their lid."""
+        """Each lash vertex rides the deformed skin vertex nearest it (where its strip grows): on
+        a lid margin if the rig found them, else in a lid region; it turns with that vertex round
+        its eyeball (anatomy.ride_lid), so that lashes tip with their lid."""
         from scipy.spatial import cKDTree
 
         self._jaw_parts = [(self._parts[p.name], p.vertices) for p in self.face.parts_with_role("lower_teeth")]
@@ -248,10 +249,15 @@ class Animator:
                                                             if r.endswith("eyelid")]
         among = np.unique(np.concatenate(lids)) if lids else np.arange(len(rest))
         tree = cKDTree(rest[among])
+        centres = {side: centre for side, (centre, _) in self.eyes.items()}
         for p in lashes:
             _, k = tree.query(p.vertices)
             anchor = among[k]
-            self._lashes.append((self._parts[p.name], p.vertices, anchor, rest[anchor].copy()))
+            # The eyeball whose lid the strip rides (None without eyeballs: the lashes only translate).
+            side = min(centres, key=lambda s: np.linalg.norm(p.vertices.mean(axis=0) - centres[s]), default=None)
+            centre = None if side is None else np.asarray(centres[side], float)
+            self._lashes.append((self._parts[p.name], p.vertices, anchor, rest[anchor].copy(),
+                                 p.vertices - rest[anchor], centre))
 
     def _lip_depth(self) -> dict[tuple[str, int], np.ndarray]:
         """Depth the standard's in-plane lip FAPs lack: {(point, FAP): displacement per unit value}.
@@ -463,9 +469,13 @@ class Animator:
         for out, neutral, lower in self._teeth_rows:
             np.copyto(out, neutral)
             out[lower] = neutral[lower] @ r_jaw.T + t_jaw
-        for out, neutral, anchor, anchor_rest in self._lashes:
-            np.add(neutral, self._buffer[anchor], out=out)
-            out -= anchor_rest
+        for out, neutral, anchor, anchor_rest, offset, centre in self._lashes:
+            now = self._buffer[anchor]
+            if centre is None or np.array_equal(now, anchor_rest):
+                np.add(neutral, now, out=out)  # at rest, bit-exact
+                out -= anchor_rest
+            else:
+                ride_lid(now, anchor_rest, offset, centre, out)
         if self._tongue:
             u = self._units
             tip = u[42] * v[42] + u[43] * v[43] + u[44] * v[44]

@@ -17,8 +17,10 @@ that 3D point and the feature points:
     lobes (the height a piecewise-linear function of the azimuth about the vertical axis); a soft
     0.4 cm edge and fine strand noise.
 Texels no triangle covers take their nearest painted neighbour's colour, so that filtering at
-uv seams never pulls in black. The lashes get strands (alpha) along their uv's u, which runs
-along the lid; the iris a radial pattern on a planar projection about the eye's axis.
+uv seams never pulls in black. The lashes get strands on their cards (three layered cards a lid,
+uv islands with u along the lid and v from root to tip): thin, tapering and fading to the tip,
+with clear gaps between them, long and dense above, short and sparse below. The iris gets a
+radial pattern on a planar projection about the eye's axis.
 """
 from __future__ import annotations
 
@@ -27,7 +29,10 @@ import numpy as np
 from .model import FaceModel
 
 ATLAS = (1024, 512)  # skin atlas: tile 0 (face) left, tile 1 (head and neck) right
-LASH_TEXTURE = (512, 64)
+LASH_TEXTURE = (512, 384)  # the lash strips' uvs: six cards stacked in v, u along the lid
+#: Strands per card (each lid has three cards, layered), their reach (share of the card, root to
+#: tip) and their alpha at the root: upper lashes long and dense, lower ones short and sparse.
+LASH_STRANDS = {"upper": (75, (0.6, 1.0), 0.95), "lower": (22, (0.35, 0.7), 0.7)}
 IRIS_TEXTURE = 256
 
 # sRGB colours (the renderer multiplies its encoded lighting by the texture).
@@ -218,29 +223,79 @@ def _skin_texture(face: FaceModel, mesh, numbers, triangles) -> None:
     part.uv, part.uv_faces = uv, uv_faces
 
 
+def _lash_cards(face: FaceModel, uv: np.ndarray, uv_faces: np.ndarray, name: str
+                ) -> list[tuple[float, float, float, float, str]]:
+    """The strip's cards in uv: (v at the root, v at the tips, u from, u to, "upper" or "lower") each.
+
+    The cards are the uv islands (bands of v); a card's root is the edge nearer the skin it grows
+    from, and it is an upper lash when it lies above the part's middle.
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+    from scipy.spatial import cKDTree
+
+    part = face.parts[name]
+    position = np.zeros((len(uv), 3))  # uv triangles and the part's triangles come in the same order
+    position[uv_faces.ravel()] = part.vertices[np.asarray(part.faces).ravel()]
+    depth = cKDTree(face.parts["skin"].vertices).query(position)[0]  # 0 at the root
+    edges = np.concatenate([uv_faces[:, [0, 1]], uv_faces[:, [1, 2]]])
+    _, island = connected_components(coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])),
+                                                shape=(len(uv), len(uv))), directed=False)
+    cards = []
+    middle = np.median(position[:, 1])
+    for k in np.unique(island):
+        band = np.flatnonzero(island == k)
+        v, d = uv[band, 1], depth[band]
+        near, far = d <= np.median(d), d > np.median(d)
+        root_high = v[near].mean() > v[far].mean() if far.any() else True
+        lo, hi = float(v.min()), float(v.max())
+        kind = "upper" if position[band, 1].mean() > middle else "lower"
+        ends = (hi, lo) if root_high else (lo, hi)
+        cards.append((*ends, float(uv[band, 0].min()), float(uv[band, 0].max()), kind))
+    return cards
+
+
 def _lash_texture(face: FaceModel, mesh, triangles) -> None:
+    """Strands on the lash cards: each a thin line from the root, tapering and fading to its tip,
+    with clear gaps between them (a card of uniform alpha reads as a painted band)."""
     from PIL import Image
 
     w, h = LASH_TEXTURE
     rng = np.random.default_rng(7)
     u = (np.arange(w) + 0.5) / w
-    strands = np.zeros(w)
-    for centre in rng.random(400):
-        strands = np.maximum(strands, np.clip(1.0 - np.abs(u - centre) * w / 1.5, 0.0, 1.0))
-    alpha = np.tile(0.25 + 0.35 * strands, (h, 1))
-    rgba = np.zeros((h, w, 4), np.uint8)
-    rgba[..., :3] = (np.array([0.12, 0.09, 0.08]) * 255).astype(np.uint8)
-    rgba[..., 3] = np.round(alpha * 255).astype(np.uint8)
-    image = Image.fromarray(rgba, "RGBA")
+    v = 1.0 - (np.arange(h) + 0.5) / h  # image rows run top down, v bottom up
+    alpha = np.zeros((h, w))
+    prepared = []
     for side in "lr":
         name = f"{side}_lashes"
-        part = face.parts[name]
         uv_faces_ict = mesh.uv_triangles[triangles[name]]
         used = np.unique(uv_faces_ict)
         remap = np.full(len(mesh.uv), -1, np.int64)
         remap[used] = np.arange(len(used))
         uv = mesh.uv[used] - np.floor(mesh.uv[used].min(axis=0))  # tile 6 -> [0, 1]
-        part.uv, part.uv_faces, part.texture = uv, remap[uv_faces_ict], image
+        prepared.append((name, uv, remap[uv_faces_ict]))
+    # Both sides share the image: each side's cards get strands once (where they share uvs, once in all).
+    cards = {tuple(round(x, 3) for x in card[:4]) + card[4:]: card
+             for name, uv, uv_faces in prepared for card in _lash_cards(face, uv, uv_faces, name)}
+    for root, tip, u0, u1, kind in cards.values():
+        count, reach, strength = LASH_STRANDS[kind]
+        t = (v - root) / (tip - root)  # 0 at the root, 1 at the card's far edge
+        rows = (t >= 0) & (t <= 1)
+        tt = t[rows][:, None]
+        for centre, length, lean in zip(rng.uniform(u0, u1, count), rng.uniform(*reach, count),
+                                        rng.normal(0.0, 0.012, count)):
+            along = tt / length
+            across = np.abs(u[None, :] - (centre + lean * along ** 2)) * w  # texels from the strand's axis
+            half_width = 1.1 - 0.7 * np.clip(along, 0, 1)  # tapers from root to tip
+            line = np.clip(half_width - across + 0.5, 0.0, 1.0) * np.clip((1.0 - along) / 0.25, 0.0, 1.0)
+            alpha[rows] = np.maximum(alpha[rows], strength * line)
+    rgba = np.zeros((h, w, 4), np.uint8)
+    rgba[..., :3] = (np.array([0.07, 0.05, 0.045]) * 255).astype(np.uint8)
+    rgba[..., 3] = np.round(alpha * 255).astype(np.uint8)
+    image = Image.fromarray(rgba, "RGBA")
+    for name, uv, uv_faces in prepared:
+        part = face.parts[name]
+        part.uv, part.uv_faces, part.texture = uv, uv_faces, image
         part.color = (1.0, 1.0, 1.0, 1.0)
 
 
