@@ -187,7 +187,12 @@ def test_lashes_tip_with_their_lid_round_the_eyeball():
     anim = animator("ict")
     lash = anim.face.parts["l_lashes"].vertices
     upper = lash[:, 1] > anim.face.feature_point("3.1")[1]
-    _, _, anchor, anchor_rest, offset, centre = next(entry for entry in anim._lashes if entry[0] is anim._parts["l_lashes"])
+    # Each lash vertex grows from the nearest lid margin vertex, on the left eyeball.
+    from scipy.spatial import cKDTree
+
+    margins = np.unique(np.concatenate(list(anim.rig.margins.values())))
+    anchor = margins[cKDTree(anim.rig.rest[margins]).query(lash)[1]]
+    anchor_rest, offset, centre = anim.rig.rest[anchor], lash - anim.rig.rest[anchor], anim.eyes["l"][0]
     # An unmoved lid vertex leaves its lashes where they are (a neutral pose is bit-exact apart).
     np.testing.assert_allclose(ride_lid(anchor_rest, anchor_rest, offset, centre, np.empty_like(lash)), lash, atol=1e-12)
     pose = anim.pose(values(f19=1024))
