@@ -139,6 +139,37 @@ def test_a_worker_that_does_not_share_outdir_sends_the_video_back(corpus, tmp_pa
     assert not Path("/elsewhere").exists()
 
 
+def test_a_worker_keeps_its_renderer_between_jobs_and_threads(corpus, tmp_path, monkeypatch):
+    import threading
+
+    from fapplayer.batch import worker
+    from fapplayer.render import DEFAULT_BACKGROUND, Renderer
+
+    root, streams, broken, sequential = corpus
+    worker.drop_renderer()
+    built = []
+    init = Renderer.__init__
+    monkeypatch.setattr(Renderer, "__init__", lambda self, *a, **k: (built.append(1), init(self, *a, **k))[1])
+
+    def job(k: int, stream: Path) -> dict:
+        return worker.render_job(worker.Job(k, stream, tmp_path / f"{stream.stem}.mp4", None, None, None, SIZE,
+                                            "front", DEFAULT_BACKGROUND, None))
+
+    statuses = [job(0, streams[0]), job(1, broken), job(2, streams[1])]
+    other = []  # a Dask worker runs its tasks in threads: the kept context moves between them
+    thread = threading.Thread(target=lambda: other.append(job(3, streams[2])))
+    thread.start()
+    thread.join()
+    assert [s["status"] for s in statuses + other] == ["ok", "failed", "ok", "ok"]
+    for s in streams[:3]:  # the same videos as plays with a renderer of their own
+        assert (tmp_path / f"{s.stem}.mp4").read_bytes() == sequential[s.stem], s.stem
+    assert len(built) == 1  # a broken stream is a bad input: the renderer is kept through it
+    other_size = worker.Job(4, streams[3], tmp_path / "big.mp4", None, None, None, (SIZE[0] * 2, SIZE[1] * 2),
+                            "front", DEFAULT_BACKGROUND, None)
+    assert worker.render_job(other_size)["status"] == "ok" and len(built) == 2  # another size: a new renderer
+    worker.drop_renderer()
+
+
 def batch_process(*args) -> subprocess.Popen:
     """`fapplayer batch` in its own session, as from a terminal (Ctrl-C reaches its process group)."""
     return subprocess.Popen([sys.executable, "-m", "fapplayer", "batch", *map(str, args)], stdout=subprocess.PIPE,

@@ -153,3 +153,24 @@ def test_playing_a_face_without_feature_points_is_one_error_line(tmp_path, capsy
     assert code == 2 and len(err) == 1
     assert err[0].startswith("error: ") and "no MPEG-4 feature points" in err[0]
     assert not (tmp_path / "v.mp4").exists() and sorted(p.name for p in tmp_path.iterdir()) == ["s.fap", "tri.obj"]
+
+
+def test_play_with_a_kept_renderer_reports_this_streams_share_and_refuses_one_drawing_otherwise(tmp_path):
+    from fapplayer.face import default_face
+    from fapplayer.render import Renderer
+
+    face = default_face()
+    stream = jaw_stream(range(6))
+    own = play(stream, tmp_path / "own.mp4", face=face, size=SIZE, progress=False)
+    with Renderer(face, SIZE) as renderer:
+        for k in range(2):  # the same renderer twice: each result counts its own stream only
+            kept = play(stream, tmp_path / f"kept{k}.mp4", face=face, size=SIZE, renderer=renderer, progress=False)
+            assert (kept.frames_rendered, kept.frames_written) == (own.frames_rendered, own.frames_written)
+            assert kept.frames_drawn <= own.frames_drawn
+            assert (tmp_path / f"kept{k}.mp4").read_bytes() == (tmp_path / "own.mp4").read_bytes()
+        assert renderer.frames_rendered == 2 * own.frames_rendered  # left open, and still drawing
+        with pytest.raises(ValueError, match="another size"):
+            play(stream, tmp_path / "big.mp4", face=face, size=(320, 240), renderer=renderer, progress=False)
+        with pytest.raises(ValueError, match="another view"):
+            play(stream, tmp_path / "side.mp4", face=face, size=SIZE, view="profile", renderer=renderer, progress=False)
+    assert not (tmp_path / "big.mp4").exists() and not (tmp_path / "side.mp4").exists()

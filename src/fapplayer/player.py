@@ -11,6 +11,7 @@ import os
 import queue
 import threading
 import time
+from contextlib import nullcontext
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -130,12 +131,15 @@ def play(
     fps: float | None = None,
     progress: bool | None = None,
     animator=None,
+    renderer=None,
     max_seconds: float | None = None,
 ) -> PlayResult:
     """Render a FAP stream (path or FapStream) on a face to `output` (.mp4, .gif, %05d.png).
 
     `animator` (an Animator of `face`) is used instead of a new one, so that a caller playing
-    many streams on one face builds its DFFD set-up once. The video may last at most
+    many streams on one face builds its DFFD set-up once; `renderer` (a Renderer of that face,
+    at this size, view and background) likewise keeps its GL context and scene, and is left
+    open. The video may last at most
     `max_seconds` (default `length_limit(stream)`): frame numbers that skip far ahead would
     otherwise make hours of one held picture.
     """
@@ -155,9 +159,14 @@ def play(
     size = (int(size[0]), int(size[1]))
     bar = Progress(int((counts > 0).sum()), label="rendering ", enabled=False if progress is False else None)
     # The writer first: a bad output path, size or audio file fails before the slow set-up.
+    if renderer is not None:
+        check_renderer(renderer, face, size, view, background, backend)
     with open_writer(output, size, out_fps, audio=audio) as writer:
         animator = animator if animator is not None else Animator(face)
-        with Renderer(face, size, view=view, background=background, backend=backend) as renderer:
+        kept = renderer is not None
+        with nullcontext(renderer) if kept else Renderer(face, size, view=view, background=background,
+                                                          backend=backend) as renderer:
+            before = renderer_counts(renderer)
             t_loop = time.perf_counter()
             poses = PosesAhead(animator, renderer, stream, counts)
             try:
@@ -170,10 +179,9 @@ def play(
                 poses.close()
                 bar.close()
             deform = poses.deform_seconds
-            upload, readback = renderer.upload_seconds, renderer.readback_seconds
-            stats = dict(frames_rendered=renderer.frames_rendered, frames_drawn=renderer.frames_drawn,
-                         update_seconds=renderer.update_seconds, upload_seconds=upload,
-                         render_seconds=renderer.render_seconds - upload - readback, readback_seconds=readback)
+            counts_now = renderer_counts(renderer)
+            stats = {name: counts_now[name] - before[name] for name in before}  # this stream's share
+            stats["render_seconds"] -= stats["upload_seconds"] + stats["readback_seconds"]
     return PlayResult(
         output=writer.path,
         frames_written=writer.frames_written,
@@ -185,6 +193,25 @@ def play(
         warnings=list(getattr(stream, "warnings", [])) + list(face.warnings) + list(animator.warnings) + writer.warnings,
         **stats,
     )
+
+
+def check_renderer(renderer, face, size: tuple[int, int], view: str, background, backend: str | None) -> None:
+    """A kept Renderer given to `play` must draw what `play` was asked for: else a ValueError saying what differs."""
+    wanted = {"face": face, "size": tuple(size), "view": view,
+              "background": tuple(float(c) for c in background[:3])}
+    for name, value in wanted.items():
+        have = getattr(renderer, name)
+        if (have is not value) if name == "face" else (have != value):
+            raise ValueError(f"the renderer draws another {name} than asked for")
+    if backend is not None and renderer.backend != backend:
+        raise ValueError(f"the renderer uses the {renderer.backend} backend, not {backend}")
+
+
+def renderer_counts(renderer) -> dict[str, float]:
+    """A Renderer's running totals (frames, seconds by stage), to take one stream's share of them."""
+    return dict(frames_rendered=renderer.frames_rendered, frames_drawn=renderer.frames_drawn,
+                update_seconds=renderer.update_seconds, upload_seconds=renderer.upload_seconds,
+                render_seconds=renderer.render_seconds, readback_seconds=renderer.readback_seconds)
 
 
 LIMIT_FACTOR = 10.0  # the video may last this many times the stream's frames played back to back...

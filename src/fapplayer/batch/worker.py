@@ -2,12 +2,15 @@
 
 The same function runs in a local pool process and in a Dask worker. A face and its Animator
 (its DFFD matrices) are built the first time a process plays on that face and kept, keyed by
-the face's files, so that the next streams on that face only play. Importing this module does
+the face's files, so that the next streams on that face only play. The Renderer (GL context,
+scene, textures: about 0.75 s to start on the ICT head at 640x480, more than a short clip takes
+to draw) is kept too, for the last face, size, view and background asked for. Importing this module does
 not load GL: the rasteriser's thread count (LP_NUM_THREADS) is read by Mesa when GL starts, so
 it is set before the first job plays (`prepare_process`).
 """
 from __future__ import annotations
 
+import atexit
 import os
 import sys
 import tempfile
@@ -17,12 +20,13 @@ from collections import OrderedDict
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..errors import FapplayerError
+from ..errors import BackendError, FapplayerError
 
 #: Faces (with their Animators) a process keeps; a corpus usually has one or a few.
 FACES_KEPT = 4
 
 _animators: OrderedDict = OrderedDict()
+_renderer: list = []  # [(key, Renderer)]: the one kept, for jobs that draw the same as the last
 # A Dask worker may run several tasks in threads: GL contexts and the kept Animators are used
 # by one job at a time.
 _lock = threading.Lock()
@@ -86,6 +90,32 @@ def _animator(face: Path | None, fdp: Path | None):
     return animator
 
 
+def _kept_renderer(face, job: Job):
+    """The kept Renderer if it draws `face` as the job asks, else a new one kept in its place."""
+    from ..render import Renderer
+
+    key = (id(face), tuple(job.size), job.view, tuple(float(c) for c in job.background[:3]), job.backend)
+    if _renderer and _renderer[0][0] == key and _renderer[0][1].face is face:
+        return _renderer[0][1]
+    drop_renderer()
+    renderer = Renderer(face, job.size, view=job.view, background=job.background, backend=job.backend)
+    _renderer.append((key, renderer))
+    return renderer
+
+
+def drop_renderer() -> None:
+    """Close the kept Renderer, if any (also when the process ends: before the interpreter tears GL down)."""
+    while _renderer:
+        _, renderer = _renderer.pop()
+        try:
+            renderer.close()
+        except Exception:  # noqa: BLE001 - a broken context is dropped all the same
+            pass
+
+
+atexit.register(drop_renderer)
+
+
 def render_job(job: Job) -> dict:
     """Play one job; returns its status as plain data ("ok" with frames, or "failed" with one line)."""
     with _lock:
@@ -109,21 +139,31 @@ def _play(job: Job) -> dict:
     from ..stream import parse_fap
 
     animator = _animator(job.face, job.fdp)
+    renderer = _kept_renderer(animator.face, job)
     options = dict(size=job.size, view=job.view, background=job.background, backend=job.backend, fps=job.fps,
-                   progress=False, animator=animator)
-    if job.stream_data is None:
-        result = play(job.stream, job.output, audio=job.audio, **options)
-        video = None
-    else:
-        stream = parse_fap(job.stream_data, source=str(job.stream))
-        with tempfile.TemporaryDirectory(prefix="fapplayer-batch-") as tmp:
-            audio = None
-            if job.audio_data is not None:
-                audio = Path(tmp) / ("audio" + (job.audio.suffix if job.audio else ".wav"))
-                audio.write_bytes(job.audio_data)
-            out = Path(tmp) / job.output.name
-            result = play(stream, out, audio=audio, **options)
-            video = out.read_bytes()
+                   progress=False, animator=animator, renderer=renderer)
+    try:
+        if job.stream_data is None:
+            result = play(job.stream, job.output, audio=job.audio, **options)
+            video = None
+        else:
+            stream = parse_fap(job.stream_data, source=str(job.stream))
+            with tempfile.TemporaryDirectory(prefix="fapplayer-batch-") as tmp:
+                audio = None
+                if job.audio_data is not None:
+                    audio = Path(tmp) / ("audio" + (job.audio.suffix if job.audio else ".wav"))
+                    audio.write_bytes(job.audio_data)
+                out = Path(tmp) / job.output.name
+                result = play(stream, out, audio=audio, **options)
+                video = out.read_bytes()
+    except FapplayerError as exc:
+        if isinstance(exc, BackendError):  # GL failed: the context may be broken
+            drop_renderer()
+        raise  # a bad input or output leaves the renderer as good as any frame does
+    except BaseException:
+        drop_renderer()  # a bug of ours, or a stop, half-way through a frame
+        raise
+    renderer.release()  # the next job may run in another thread (Dask)
     status = {"status": "ok", "frames": result.frames_written, "frames_rendered": result.frames_rendered,
               "warnings": result.warnings}
     if video is not None:

@@ -33,6 +33,14 @@ def create_platform(width: int, height: int):
             super().init_context()
             _live_contexts += 1
 
+        def make_uncurrent(self):
+            # pyrender's is a no-op; a context current in one thread cannot be made current in
+            # another (a renderer kept between jobs that run in different threads).
+            from OpenGL.EGL import EGL_NO_CONTEXT, EGL_NO_SURFACE, eglMakeCurrent
+
+            if self._egl_display is not None:
+                eglMakeCurrent(self._egl_display, EGL_NO_SURFACE, EGL_NO_SURFACE, EGL_NO_CONTEXT)
+
         def delete_context(self):
             global _live_contexts
             from OpenGL.EGL import EGL_NO_CONTEXT, EGL_NO_SURFACE, eglDestroyContext, eglMakeCurrent

@@ -87,6 +87,7 @@ class Renderer:
         if view not in VIEWS:
             raise ValueError(f"unknown view {view!r}: expected one of {', '.join(VIEWS)}")
         self.backend = select_backend(backend)
+        self.face = face
         self.size = (width, height)
         self.view = view
         self.background = tuple(float(c) for c in background[:3])
@@ -293,6 +294,11 @@ class Renderer:
                 f"frame {self.frames_rendered} came back empty from the {self.backend} backend "
                 f"(only background colour, though the face is framed in view)"
             )
+
+    def release(self) -> None:
+        """Let another thread draw with this renderer next (its GL context stops being current in this one)."""
+        if getattr(self, "_platform", None) is not None:
+            self._platform.make_uncurrent()
 
     def close(self) -> None:
         """Free the GL context (the renderer cannot draw afterwards)."""
