@@ -153,7 +153,8 @@ def play(
         if face is not None and animator.face is not face:
             raise ValueError("the animator drives another face than `face`")
         face = animator.face
-    face = face if face is not None else default_face()
+    if face is None:
+        face = renderer.face if renderer is not None else default_face()
     out_fps, counts = frame_plan(stream, fps)
     check_length(stream, int(counts.sum()) / out_fps, max_seconds)
     size = (int(size[0]), int(size[1]))

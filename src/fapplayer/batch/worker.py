@@ -163,7 +163,9 @@ def _play(job: Job) -> dict:
     except BaseException:
         drop_renderer()  # a bug of ours, or a stop, half-way through a frame
         raise
-    renderer.release()  # the next job may run in another thread (Dask)
+    finally:
+        if _renderer and _renderer[0][1] is renderer:
+            renderer.release()  # the next job may run in another thread (Dask)
     status = {"status": "ok", "frames": result.frames_written, "frames_rendered": result.frames_rendered,
               "warnings": result.warnings}
     if video is not None:
