@@ -164,9 +164,8 @@ def play(
         check_renderer(renderer, face, size, view, background, backend)
     with open_writer(output, size, out_fps, audio=audio) as writer:
         animator = animator if animator is not None else Animator(face)
-        kept = renderer is not None
-        with nullcontext(renderer) if kept else Renderer(face, size, view=view, background=background,
-                                                          backend=backend) as renderer:
+        with nullcontext(renderer) if renderer is not None else Renderer(
+                face, size, view=view, background=background, backend=backend) as renderer:
             before = renderer_counts(renderer)
             t_loop = time.perf_counter()
             poses = PosesAhead(animator, renderer, stream, counts)
@@ -198,11 +197,10 @@ def play(
 
 def check_renderer(renderer, face, size: tuple[int, int], view: str, background, backend: str | None) -> None:
     """A kept Renderer given to `play` must draw what `play` was asked for: else a ValueError saying what differs."""
-    wanted = {"face": face, "size": tuple(size), "view": view,
-              "background": tuple(float(c) for c in background[:3])}
-    for name, value in wanted.items():
-        have = getattr(renderer, name)
-        if (have is not value) if name == "face" else (have != value):
+    if renderer.face is not face:
+        raise ValueError("the renderer draws another face than asked for")
+    for name, value in {"size": tuple(size), "view": view, "background": tuple(float(c) for c in background[:3])}.items():
+        if getattr(renderer, name) != value:
             raise ValueError(f"the renderer draws another {name} than asked for")
     if backend is not None and renderer.backend != backend:
         raise ValueError(f"the renderer uses the {renderer.backend} backend, not {backend}")

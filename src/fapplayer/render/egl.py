@@ -43,12 +43,12 @@ def create_platform(width: int, height: int):
 
         def delete_context(self):
             global _live_contexts
-            from OpenGL.EGL import EGL_NO_CONTEXT, EGL_NO_SURFACE, eglDestroyContext, eglMakeCurrent
+            from OpenGL.EGL import eglDestroyContext
 
             display, context = self._egl_display, self._egl_context
             if display is None:
                 return
-            eglMakeCurrent(display, EGL_NO_SURFACE, EGL_NO_SURFACE, EGL_NO_CONTEXT)
+            self.make_uncurrent()
             if context is not None:
                 eglDestroyContext(display, context)
                 self._egl_context = None

@@ -63,7 +63,7 @@ from .shading import PartShading  # noqa: E402
 
 #: Drawing size over picture size that read-back can shrink (an area mean each).
 SHRINKS = (1, 1.5, 2)
-#: Drawings a renderer keeps: one is read back while the next is drawn (Renderer.pictures).
+#: Drawings a renderer keeps: one is read back while the next is drawn (Renderer.drawings).
 DRAWINGS = 2
 
 
@@ -279,9 +279,8 @@ class TimedRenderer(pyrender.Renderer):
     drawing's size here (and `_main_fb`, pyrender's resolved copy, the same one); there are two
     (`DRAWINGS`), so that one can be read back while the next is drawn. The drawing is read back
     whole and shrunk on the CPU (`shrink`, which needs no GL and so can run in another thread;
-    kernels.py: 2 ms for 3:2 at 640x480, 0.2 ms for 2:1): GL's own
-    linear blit cost 5 ms of CPU on llvmpipe, which draws it as a textured quad, and could not
-    make a 3:2 area mean.
+    kernels.py: about 1 ms for 3:2 at 640x480, 0.2 ms for 2:1): GL's own linear blit cost 5 ms
+    of CPU on llvmpipe, which draws it as a textured quad, and could not make a 3:2 area mean.
 
     Read-back: pyrender's also reads and linearises the depth buffer (a few ms a frame at
     640x480 on a software rasteriser), which a video never uses, and there is no flag to skip
