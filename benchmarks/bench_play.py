@@ -25,6 +25,17 @@ is timed too. On a shared machine the speed of both drifts by ±15 % within seco
 pair the two back to back in alternating order (ABBA) and the ratio reported is the median of
 the rounds' ratios. Prints frames/s of play and of the three bare loops, play's ratio to each
 (target >= 0.9 against the same read-back), and the per-stage split of `play` (median round).
+
+Where the rest of play's time goes on 2 cores without a GPU: CPU, not waiting. Per frame of
+the ICT head at 640x480, measured by thread: posing and shading about 5 ms, shrinking and YUV
+3.3 ms, x264 3.9 ms, beside the drawing thread's 17-20 ms and the rasteriser's threads; the
+drawing thread never waits for the helpers. Tried, paired against play as it is, and left out:
+- a second GL context reading back in its own thread, so that the rasteriser draws one frame
+  while the drawing thread sends the next (llvmpipe makes any read-back wait for everything sent
+  so far, in every context): 1.1-1.27x the bare loop's frames/s, but 0.95-1.00x for play, whose
+  helpers already fill the cores that this frees;
+- holding the helpers back while the rasteriser's threads run: 0.95x;
+- a 1 MB pipe to ffmpeg instead of 64 KB: no change.
 """
 from __future__ import annotations
 

@@ -170,8 +170,7 @@ def play(
             t_loop = time.perf_counter()
             poses = PosesAhead(animator, renderer, stream, counts)
             try:
-                # Each frame is drawn before the one before it is read back (Renderer.drawings),
-                # and shrunk into its picture in the writer's thread.
+                # Each drawing is shrunk into its picture in the writer's thread (Drawing.picture).
                 for drawing, count in renderer.drawings(poses):
                     writer.write(drawing.picture, count)
                     bar.update(renderer.frames_rendered)

@@ -63,7 +63,7 @@ from .shading import PartShading  # noqa: E402
 
 #: Drawing size over picture size that read-back can shrink (an area mean each).
 SHRINKS = (1, 1.5, 2)
-#: Drawings a renderer keeps: one is read back while the next is drawn (Renderer.drawings).
+#: Drawings a renderer keeps: one can be read back while the next is drawn (Renderer.drawings).
 DRAWINGS = 2
 
 

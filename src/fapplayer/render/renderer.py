@@ -212,12 +212,13 @@ class Renderer:
                  ) -> Iterator[tuple[Drawing, T]]:
         """Draw each (parts, payload) in turn, yielding (Drawing, payload) in the same order.
 
-        Each frame is drawn before the one before it is read back: reading back a drawing (CPU
-        work in this thread) then overlaps with the rasteriser's threads drawing the next one.
-        Measured on the ICT head at 640x480, paired in one run: `play` made 1.05 times the
-        frames a second of drawing and reading each frame in turn. A frame in which nothing
-        moved is not drawn: it gets the drawing before it (streams hold still between
-        expressions, during pauses in speech), the camera, lights and scene being fixed.
+        Each frame is drawn before the one before it is read back, so that a GPU can draw the
+        next frame while this thread reads the last. Mesa's software rasteriser gains nothing
+        from it: there, reading any drawing waits until everything sent so far is drawn
+        (measured on the ICT head at 640x480, 8 paired runs of `play`: 1.03 times the frames a
+        second of drawing and reading each frame in turn, within the runs' spread). A frame in
+        which nothing moved is not drawn: it gets the drawing before it (streams hold still
+        between expressions, during pauses in speech), the camera, lights and scene being fixed.
         """
         if self._gl is None:
             raise BackendError("the renderer is closed")
