@@ -1,4 +1,4 @@
-"""SIGTERM and SIGHUP stop a run as cleanly as Ctrl-C; a dead run's partial files are removed by the next (issue 16, group 2)."""
+"""SIGTERM and SIGHUP stop a run as cleanly as Ctrl-C, also when a library swallows the exception; a dead run's partial files are removed by the next (issue 16, group 2)."""
 from __future__ import annotations
 
 import os
@@ -59,8 +59,8 @@ def test_a_signal_during_play_leaves_nothing_and_no_ffmpeg(tmp_path, signum, out
     try:
         deadline = time.monotonic() + 240
         # Wait for frames in progress: a partial file with frames in it, or a frame folder with
-        # some PNGs. (A signal in the set-up before, while the face and GL start, was once seen to
-        # hang the unwinding for minutes: see the stop note; the frame loop is what is tested.)
+        # some PNGs. (Signals in the set-up, while the face and GL start, are the swallowing tests
+        # below: there the timing decides which library the exception lands in.)
         while time.monotonic() < deadline and proc.poll() is None:
             found = _partials(folder) if folder.is_dir() else []
             if any((p.is_file() and p.stat().st_size > 2048) or (p.is_dir() and len(list(p.iterdir())) > 3)
@@ -105,3 +105,64 @@ def test_the_next_run_removes_partials_of_dead_processes_only(tmp_path):
     check_outputs({"-o": tmp_path / "new.mp4"})
     left = sorted(p.name for p in tmp_path.iterdir())
     assert left == sorted([live.name, unrelated.name])
+
+
+@pytest.mark.parametrize("broken", [False, True])
+def test_a_stop_that_a_library_swallows_still_stops_play_and_leaves_nothing(tmp_path, monkeypatch, capsys, broken):
+    """trimesh wraps its optional imports in `except BaseException`: a SIGTERM that landed there, while
+    pyrender imported it, was lost, and the run went on to write its video. A stop that left a
+    module half-imported made a later error (`broken`), which is reported as the stop, not as bad input."""
+    import fapplayer.player as player
+    from fapplayer.cli import main
+    from fapplayer.errors import BackendError
+
+    real = player.Renderer
+
+    def renderer_that_swallows(*args, **kwargs):
+        try:
+            signal.raise_signal(signal.SIGTERM)  # handled in this thread, inside the try
+        except BaseException:  # noqa: BLE001 - what such a library does
+            pass
+        if broken:
+            raise BackendError("rendering frame 0 failed: AttributeError: module 'networkx' has no attribute "
+                               "'bidirectional_shortest_path'")
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(player, "Renderer", renderer_that_swallows)
+    stream = tmp_path / "s.fap"
+    _long_stream(stream, frames=40)
+    out = tmp_path / "out" / "o.mp4"
+    out.parent.mkdir()
+    code = main(["play", str(stream), "-o", str(out), "--size", "64x48", "--quiet"])
+    assert code == 128 + signal.SIGTERM
+    assert capsys.readouterr().err.strip() == "error: stopped by SIGTERM"
+    assert list(out.parent.iterdir()) == []
+
+
+def test_nothing_moves_into_place_after_a_stop_and_the_stop_is_forgotten_after_the_run(tmp_path):
+    from fapplayer.output.files import write_text
+    from fapplayer.stopping import Stopped, watch
+
+    with watch():
+        try:
+            signal.raise_signal(signal.SIGINT)
+        except Stopped as exc:  # swallowed, as a library might
+            assert exc.signum == signal.SIGINT
+        with pytest.raises(Stopped):
+            write_text(tmp_path / "a.txt", "x")
+    assert list(tmp_path.iterdir()) == []
+    write_text(tmp_path / "b.txt", "x")  # outside the run, no stop is remembered
+    assert [p.name for p in tmp_path.iterdir()] == ["b.txt"]
+
+
+def test_a_signal_the_run_was_started_ignoring_stays_ignored():
+    from fapplayer.stopping import watch
+
+    before = signal.signal(signal.SIGHUP, signal.SIG_IGN)  # as under nohup
+    try:
+        with watch():
+            assert signal.getsignal(signal.SIGHUP) is signal.SIG_IGN
+            assert signal.getsignal(signal.SIGTERM) not in (signal.SIG_IGN, signal.SIG_DFL)
+        assert signal.getsignal(signal.SIGHUP) is signal.SIG_IGN
+    finally:
+        signal.signal(signal.SIGHUP, before)

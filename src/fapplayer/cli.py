@@ -627,28 +627,6 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-class Stopped(KeyboardInterrupt):
-    """SIGTERM or SIGHUP, raised where the main thread is, so that everything unwinds as for Ctrl-C."""
-
-    def __init__(self, signum: int):
-        super().__init__(signum)
-        self.signum = signum
-
-
-#: Signals that stop a run the way Ctrl-C (SIGINT) does: writers abort, partial files go, ffmpeg is ended.
-STOP_SIGNALS = (signal.SIGTERM, signal.SIGHUP)
-
-
-_stopped_by: list[int] = []  # the stop signal received, if any
-
-
-def _stop(signum, frame) -> None:
-    for s in STOP_SIGNALS:  # a second signal must not cut the clean-up short
-        signal.signal(s, signal.SIG_IGN)
-    _stopped_by.append(signum)
-    raise Stopped(signum)
-
-
 _caches_said: list[str] = []  # an unwritable cache is said once a run, whichever cache found it
 
 
@@ -664,45 +642,40 @@ def _show_warning(message, category, filename, lineno, file=None, line=None) -> 
 
 
 def _report_stop(signum: int) -> int:
-    print(f"error: stopped by {signal.Signals(signum).name}", file=sys.stderr)
+    print("error: interrupted" if signum == signal.SIGINT else f"error: stopped by {signal.Signals(signum).name}",
+          file=sys.stderr)
     return 128 + signum
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit code (2 for bad input, 128 + N after signal N)."""
-    args = build_parser().parse_args(argv)
-    import threading
-
     import warnings
 
-    handlers = {}
-    _stopped_by.clear()
-    _caches_said.clear()
-    if threading.current_thread() is threading.main_thread():
-        handlers = {s: signal.signal(s, _stop) for s in STOP_SIGNALS}
-    try:
-        with warnings.catch_warnings():
-            warnings.showwarning = _show_warning
-            return int(args.func(args) or 0)
-    except FapplayerError as exc:
-        print(f"error: {exc.user_message()}", file=sys.stderr)
-        return 2
-    except Stopped as exc:
-        return _report_stop(exc.signum)
-    except KeyboardInterrupt:
-        print("error: interrupted", file=sys.stderr)
-        return 130
-    except BrokenPipeError:
-        # `fapplayer info x.fap | head`: the reader left, which is not an error of ours.
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        return 0
-    except Exception as exc:  # a bug of ours: still one line, the traceback on request
-        if _stopped_by:  # the stop signal broke something half-way (an import, a library's state)
-            return _report_stop(_stopped_by[0])
-        if os.environ.get("FAPPLAYER_DEBUG"):
-            raise
-        print(f"error: internal error: {type(exc).__name__}: {exc} (set FAPPLAYER_DEBUG=1 for the traceback)", file=sys.stderr)
-        return 3
-    finally:
-        for s, handler in handlers.items():
-            signal.signal(s, handler)
+    from .stopping import Stopped, stopped_by, watch
+
+    with watch():
+        try:
+            args = build_parser().parse_args(argv)
+            with warnings.catch_warnings():
+                warnings.showwarning = _show_warning
+                _caches_said.clear()
+                return int(args.func(args) or 0)
+        except FapplayerError as exc:
+            if stopped_by() is not None:  # the stop broke something half-way (an import): not the input's fault
+                return _report_stop(stopped_by())
+            print(f"error: {exc.user_message()}", file=sys.stderr)
+            return 2
+        except KeyboardInterrupt as exc:  # Ctrl-C, or a stop signal (stopping.Stopped)
+            return _report_stop(exc.signum if isinstance(exc, Stopped) else signal.SIGINT)
+        except BrokenPipeError:
+            # `fapplayer info x.fap | head`: the reader left, which is not an error of ours.
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+            return 0
+        except Exception as exc:  # a bug of ours: still one line, the traceback on request
+            if stopped_by() is not None:
+                return _report_stop(stopped_by())
+            if os.environ.get("FAPPLAYER_DEBUG"):
+                raise
+            print(f"error: internal error: {type(exc).__name__}: {exc} (set FAPPLAYER_DEBUG=1 for the traceback)",
+                  file=sys.stderr)
+            return 3

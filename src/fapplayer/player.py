@@ -24,6 +24,7 @@ from .output.progress import Progress
 from .output.video import check_fps, open_writer
 from .face import default_face
 from .render import DEFAULT_BACKGROUND, Renderer
+from .stopping import raise_if_stopped
 from .stream import as_stream
 
 
@@ -172,6 +173,7 @@ def play(
             try:
                 # Each drawing is shrunk into its picture in the writer's thread (Drawing.picture).
                 for drawing, count in renderer.drawings(poses):
+                    raise_if_stopped()  # a stop signal that a library swallowed ends the run here
                     writer.write(drawing.picture, count)
                     bar.update(renderer.frames_rendered)
             finally:

@@ -101,7 +101,8 @@ class BatchReport:
             "frames": sum(x.frames or 0 for x in statuses if x.status == OK),
             "items": [x.to_json() for x in statuses],
         }
-        write_text(self.path, json.dumps(data, indent=1, ensure_ascii=False) + "\n")
+        # Also after a stop signal: the report then says what was done, for the rerun to resume.
+        write_text(self.path, json.dumps(data, indent=1, ensure_ascii=False) + "\n", after_stop=True)
 
 
 def _iso(t: float) -> str:

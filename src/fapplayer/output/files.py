@@ -3,8 +3,8 @@
 This is the one place that writes files atomically; every stage that writes (streams, faces,
 FDP files, the DFFD cache, pictures, videos) goes through `atomic_path`, and the one place that
 decides, before any work, whether an output may be written at all (`check_outputs`). It
-imports nothing of the project but its errors, so any stage may use it without breaking the
-one-way flow.
+imports nothing of the project but its errors and stopping.py (no result moves into place after
+a stop signal), so any stage may use it without breaking the one-way flow.
 """
 from __future__ import annotations
 
@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import FapplayerError, OutputError
+from ..stopping import raise_if_stopped
 
 _MIN_FREE = 4096  # bytes: less than a block free is a full disk
 
@@ -210,9 +211,11 @@ def partials_of(path: str | os.PathLike, pid: int | None = None) -> list[Path]:
 
 
 @contextmanager
-def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
+def atomic_path(path: str | os.PathLike, *, after_stop: bool = False) -> Iterator[Path]:
     """Yield a partial name to write; on success it is renamed to `path`, on any error removed.
 
+    After a stop signal nothing is renamed into place (stopping.py), unless `after_stop`: a record
+    of what was done, written on purpose while the run unwinds (a batch's report).
     The file is created by whoever writes it, so it gets the usual umask mode (a temporary file
     from `tempfile` would stay private, 0600).
     """
@@ -220,6 +223,8 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
     tmp = partial_path(p)
     try:
         yield tmp
+        if not after_stop:
+            raise_if_stopped()  # a stop that a library swallowed must not let a result into place
         os.replace(tmp, p)
     except FapplayerError:
         raise
@@ -236,9 +241,9 @@ def write_bytes(path: str | os.PathLike, data: bytes) -> Path:
     return Path(path)
 
 
-def write_text(path: str | os.PathLike, text: str) -> Path:
-    """Write `text` as UTF-8 with LF line ends to `path` atomically."""
-    with atomic_path(path) as tmp:
+def write_text(path: str | os.PathLike, text: str, *, after_stop: bool = False) -> Path:
+    """Write `text` as UTF-8 with LF line ends to `path` atomically (`after_stop`: see `atomic_path`)."""
+    with atomic_path(path, after_stop=after_stop) as tmp:
         with open(tmp, "w", encoding="utf-8", newline="\n") as fh:
             fh.write(text)
     return Path(path)

@@ -23,6 +23,7 @@ import numpy as np
 
 from ..cores import helper_core, run_on_helper_core, start_as_helper, usable_core_count
 from ..errors import FapplayerError, OutputError
+from ..stopping import raise_if_stopped
 from .files import check_writable, partial_path, pattern_number, write_failure
 
 QUEUE_FRAMES = 4  # enough to ride over an encoder hiccup, small enough to stay in cache
@@ -208,6 +209,7 @@ class FrameWriter:
             self._raise_if_failed()
             if self.frames_written == 0:
                 raise OutputError("no frames to write", self.path)
+            raise_if_stopped()  # stopping.py: nothing moves into place after a stop signal
             self._finish()
         except BaseException as exc:
             self._discard()
