@@ -38,7 +38,7 @@ def test_missing_file_is_one_line_error(tmp_path):
 
 
 def test_demo_writes_the_video_and_the_readme_pictures(tmp_path):
-    """What `make demo` runs: the demo video and the three sheets the README shows."""
+    """What `make demo` runs: the demo video and the pictures the README shows."""
     import imageio.v3 as iio
 
     from fapplayer.demostreams import demo_stream
@@ -48,13 +48,15 @@ def test_demo_writes_the_video_and_the_readme_pictures(tmp_path):
     r = run("demo", "--out", str(tmp_path), "--quiet")
     assert r.returncode == 0, r.stderr
     said = {"say.mp4", "say_frames.png"} if speech.available() else set()  # eSpeak NG speaks the say demo
-    assert {p.name for p in tmp_path.iterdir()} == {"demo.mp4", "expressions.png", "demo_frames.png", "anatomy.png"} | said
+    assert {p.name for p in tmp_path.iterdir()} == {"demo.mp4", "expressions.png", "demo_frames.png", "anatomy.png",
+                                                     "ict_neutral.png", "ict_three_quarter.png"} | said
     frames = sum(1 for _ in iio.imiter(tmp_path / "demo.mp4"))
     assert frames == demo_stream().n_frames
     sheet = iio.imread(tmp_path / "expressions.png")
     assert sheet.shape[0] > 300 and sheet.shape[1] > 600
     anatomy = iio.imread(tmp_path / "anatomy.png")
     assert anatomy.shape[1] > 2.5 * anatomy.shape[0]  # four poses in a row
+    assert iio.imread(tmp_path / "ict_neutral.png").shape == (360, 480, 3)
 
 
 def test_fdp_without_face_is_one_error_for_play_and_batch(tmp_path, capsys):

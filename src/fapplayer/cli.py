@@ -483,7 +483,8 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     from .player import play
 
     out = Path(args.out)
-    names = ("demo.mp4", "expressions.png", "demo_frames.png", "say.mp4", "say_frames.png")
+    names = ("demo.mp4", "expressions.png", "demo_frames.png", "anatomy.png", "ict_neutral.png", "ict_three_quarter.png",
+             "say.mp4", "say_frames.png")
     check_outputs({f"--out's {name}": out / name for name in names})
     # The stream comes from code, not from streams/, so the demo works from any directory.
     stream = demo_stream()
@@ -512,6 +513,14 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     picture, _ = render_sheet(anatomy, out / "anatomy.png", columns=4, size=(180, 216), view="three-quarter",
                               backend=args.backend)
     print(f"wrote {picture}")
+    # The README's first pictures: the built-in head at rest, from the front and three-quarter.
+    from .face import default_face
+    from .output.files import save_png
+    from .render import Renderer
+
+    for view, name in (("front", "ict_neutral.png"), ("three-quarter", "ict_three_quarter.png")):
+        with Renderer(default_face(), (480, 360), view=view, backend=args.backend) as renderer:
+            print(f"wrote {save_png(renderer.render(), out / name)}")
     from . import speech
 
     if speech.available():
