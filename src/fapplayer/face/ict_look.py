@@ -95,8 +95,12 @@ def texel_points(vertices: np.ndarray, faces: np.ndarray, uv: np.ndarray, uv_fac
     den = np.where(np.abs(den) < 1e-12, 1e-12, den)
     l1 = (v2[:, 0] * v1[:, 1] - v1[:, 0] * v2[:, 1]) / den
     l2 = (v0[:, 0] * v2[:, 1] - v2[:, 0] * v0[:, 1]) / den
-    l1, l2 = np.clip(l1, 0, 1), np.clip(l2, 0, 1)
-    l0 = np.clip(1.0 - l1 - l2, 0, 1)
+    # A texel at a triangle's edge may have its centre outside it (the fill covers every texel the
+    # triangle touches): clipped, its weights must be scaled back to a sum of 1, or its point leaves
+    # the surface by up to a third of its distance from the origin, and takes the colour of some
+    # other place (the specks of lip colour on the skin and of skin on the lips).
+    bary = np.clip(np.column_stack([1.0 - l1 - l2, l1, l2]), 0.0, 1.0)
+    l0, l1, l2 = (bary / bary.sum(axis=1, keepdims=True)).T
     p = vertices[faces[t]]
     points = l0[:, None] * p[:, 0] + l1[:, None] * p[:, 1] + l2[:, None] * p[:, 2]
     return rows, cols, points
