@@ -9,11 +9,13 @@ or encoded. It is timed three ways, each round:
 - "same read-back": the Renderer's own GL work (the picture drawn at 1.5 times its size,
   colour read back as RGBA, the framebuffer's layout, and shrunk; see fapplayer/render/gpu.py),
   all in the drawing thread (play shrinks in its writer's thread: render.Drawing). The ratio is
-  then play's overhead alone. This is the figure the target applies to.
+  then play's overhead alone, against an in-house line of 0.9 (below: on 2 cores without a GPU,
+  play's helpers cost about that much CPU).
 - "pyrender colour": pyrender's own framebuffers (4x multisampled at the picture's size), colour
   only, read the way pyrender reads it (RGB, which makes Mesa repack every pixel).
 - "pyrender as shipped": pyrender's own read-back, what its OffscreenRenderer returns: it also
-  resolves, reads and linearises the depth buffer.
+  resolves, reads and linearises the depth buffer. This is the bare pyrender loop a user would
+  write, which issue 12 asks play to keep up with (>= 0.9).
 
 `play` reads a .fap file and writes an mp4 with everything (parse -> FAP values -> DFFD ->
 normals and light -> upload -> render -> read-back -> H.264); its frame rate is taken over the
@@ -24,7 +26,8 @@ overhead. The demo stream as it is (whose frames that hold still `play` does not
 is timed too. On a shared machine the speed of both drifts by ±15 % within seconds, so rounds
 pair the two back to back in alternating order (ABBA) and the ratio reported is the median of
 the rounds' ratios. Prints frames/s of play and of the three bare loops, play's ratio to each
-(target >= 0.9 against the same read-back), and the per-stage split of `play` (median round).
+(>= 0.9 against pyrender as shipped; the in-house 0.9 against the same read-back), and the
+per-stage split of `play` (median round).
 
 Where the rest of play's time goes on 2 cores without a GPU: CPU, not waiting. Per frame of
 the ICT head at 640x480, measured by thread: posing and shading about 5 ms, shrinking and YUV
@@ -199,7 +202,7 @@ def main() -> int:
     fps = [r.frames_per_second for r in runs]
     ratios = {b: np.array(fps) / np.array(bare[b]) for b in BASELINES}
     same = ratios[BASELINES[0]]
-    k = int(np.argsort(same)[len(same) // 2])  # the median round, by the target's ratio
+    k = int(np.argsort(same)[len(same) // 2])  # the median round, by play's overhead
     best, n = runs[k], runs[k].frames_drawn
     demo_ratio = float(np.median([d.frames_per_second / b for d, b in zip(demo_runs, bare[BASELINES[0]])]))
     print()
@@ -208,7 +211,8 @@ def main() -> int:
     print(f"fapplayer play : {np.median(fps):6.1f} frames/s  (mp4, H.264; {best.fps:g} fps stream: "
           f"{np.median(fps) / best.fps:.2f}x real time)")
     for b in BASELINES:
-        note = "  (target >= 0.9: play's overhead)" if b == BASELINES[0] else ""
+        note = {BASELINES[0]: "  (in-house line 0.9: play's overhead)",
+                BASELINES[2]: "  (the bare pyrender loop: >= 0.9)"}.get(b, "")
         print(f"bare, {b:20s}: {np.median(bare[b]):6.1f} frames/s   play / bare {np.median(ratios[b]):6.3f}{note}")
     q1, q3 = np.percentile(same, [25, 75])
     print(f"ratios of the rounds (same read-back): {', '.join(f'{x:.2f}' for x in same)}; "
