@@ -191,3 +191,20 @@ def test_pupil_dilation_keeps_the_limbus(anim, head):
     grown = 2 * (rho(pose.parts["l_pupil"]).max() - rho(pupil.vertices).max())
     assert grown == pytest.approx(300.0 * head.fapu.IRISD, rel=1e-6)
     assert rho(pose.parts["l_iris"]).max() == pytest.approx(rho(iris.vertices).max(), rel=1e-9)
+
+
+def test_every_texel_of_the_painted_skin_lies_on_its_triangle():
+    """The albedo is a function of each texel's 3D point: edge texels (whose centres lie just
+    outside their triangle) once got weights summing to more than 1, and points off the surface
+    (specks of lip colour on the skin)."""
+    from fapplayer.face.ict_look import texel_points
+
+    vertices = np.array([[10.0, 5.0, 8.0], [14.0, 5.5, 8.5], [11.0, 9.0, 7.0], [15.0, 9.5, 7.5]])
+    faces = np.array([[0, 1, 2], [1, 3, 2]])
+    uv = np.array([[0.1, 0.1], [0.8, 0.15], [0.2, 0.9], [0.9, 0.85]])
+    _, _, points = texel_points(vertices, faces, uv, faces, (64, 64))
+    normal = np.cross(vertices[1] - vertices[0], vertices[2] - vertices[0])
+    off_plane = np.abs((points - vertices[0]) @ normal) / np.linalg.norm(normal)
+    assert len(points) > 1000 and off_plane.max() < 1e-9  # a flat quad (v3 = v1 + v2 - v0)
+    lo, hi = vertices.min(axis=0), vertices.max(axis=0)
+    assert np.all((points >= lo - 1e-9) & (points <= hi + 1e-9))
