@@ -1,4 +1,5 @@
-"""SIGTERM and SIGHUP stop a run as cleanly as Ctrl-C, also when a library swallows the exception; a dead run's partial files are removed by the next (issue 16, group 2)."""
+"""SIGTERM and SIGHUP stop a run as cleanly as Ctrl-C, also when a library swallows the exception;
+a dead run's partial files are removed by the next (issue 16, group 2)."""
 from __future__ import annotations
 
 import os

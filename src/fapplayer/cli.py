@@ -483,8 +483,8 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     from .player import play
 
     out = Path(args.out)
-    names = ("demo.mp4", "expressions.png", "demo_frames.png", "anatomy.png", "ict_neutral.png", "ict_three_quarter.png",
-             "say.mp4", "say_frames.png")
+    names = ("demo.mp4", "expressions.png", "demo_frames.png", "anatomy.png", "ict_neutral.png",
+             "ict_three_quarter.png", "say.mp4", "say_frames.png")
     check_outputs({f"--out's {name}": out / name for name in names})
     # The stream comes from code, not from streams/, so the demo works from any directory.
     stream = demo_stream()

@@ -56,11 +56,12 @@ def watch() -> Iterator[None]:
     """Within the block, stop signals raise `Stopped` and are remembered (main thread only; else nothing)."""
     import threading
 
+    if threading.current_thread() is not threading.main_thread():  # only the main thread gets signals
+        yield
+        return
     _stopped_by.clear()
-    handlers = {}
-    if threading.current_thread() is threading.main_thread():
-        # A signal the run was started ignoring (`nohup`, a shell's background job) stays ignored.
-        handlers = {s: signal.signal(s, _stop) for s in STOP_SIGNALS if signal.getsignal(s) is not signal.SIG_IGN}
+    # A signal the run was started ignoring (`nohup`, a shell's background job) stays ignored.
+    handlers = {s: signal.signal(s, _stop) for s in STOP_SIGNALS if signal.getsignal(s) is not signal.SIG_IGN}
     try:
         yield
     finally:
