@@ -127,6 +127,34 @@ def test_local_cluster_gives_the_videos_of_play(corpus, tmp_path):
     assert not partials(out)
 
 
+def test_a_dask_worker_killed_mid_item_is_retried_and_its_attempts_counted(tmp_path):
+    pytest.importorskip("distributed")
+    import threading
+
+    streams = write_streams(tmp_path / "in", 3, 40)
+    out = tmp_path / "out"
+    killed: list[int] = []
+
+    def kill_the_first_items_worker():
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline:
+            for p in partials(out) if out.exists() else []:
+                if p.startswith(".s0.partial-"):
+                    killed.append(int(p.split("partial-")[1].split("-")[0]))  # the Dask worker writing s0
+                    os.kill(killed[0], signal.SIGKILL)
+                    return
+            time.sleep(0.01)
+
+    watcher = threading.Thread(target=kill_the_first_items_worker, daemon=True)
+    watcher.start()
+    statuses = render_many(items_for(streams, out), out, jobs=2, scheduler="local", progress=False)
+    watcher.join()
+    assert killed
+    assert [(s.status, s.attempts) for s in statuses] == [("ok", 2), ("ok", 1), ("ok", 1)]
+    assert [i["attempts"] for i in report(out)["items"]] == [2, 1, 1]
+    assert not partials(out)
+
+
 def test_a_worker_that_does_not_share_outdir_sends_the_video_back(corpus, tmp_path):
     from fapplayer.batch.worker import Job, render_job
     from fapplayer.render import DEFAULT_BACKGROUND

@@ -1,7 +1,8 @@
 """Jobs on a Dask distributed cluster: `--scheduler tcp://host:8786`, or `local` for a LocalCluster.
 
-Dask schedules, moves the jobs and notices dead workers; this module only submits one task per
-item and hands each status back as it completes. Where the videos go:
+Dask schedules, moves the jobs and notices dead workers; this module submits one task per item,
+no more at a time than the cluster has threads, and hands each status back as it completes, with
+its attempts (1 + the workers that died running it). Where the videos go:
 
 - When every worker sees OUTDIR (shared storage: NFS, a cluster file system, or one machine),
   workers write the videos there themselves, through a partial name renamed into place. This
@@ -42,6 +43,12 @@ def import_distributed():
         raise FapplayerError(f"--scheduler needs Dask distributed, which is not installed (install it with: "
                              f"{INSTALL_HINT})") from None
     return distributed
+
+
+def _deaths(dask_scheduler=None, key: str = "") -> int:
+    """On the scheduler: how many workers died running task `key` (Dask's `suspicious` count; 0 if it is gone)."""
+    task = dask_scheduler.tasks.get(key)
+    return 0 if task is None else int(task.suspicious)
 
 
 def _sees_token(path: str, token: str) -> bool:
@@ -108,28 +115,46 @@ class DaskRunner:
             self.description.update(workers=len(client.scheduler_info(n_workers=-1).get("workers", {})),
                                     outputs="written by the workers into OUTDIR" if shared else "sent back to the client")
             by_future = {}
-            for job in jobs:
-                job.attempts = 1
-                task = replace(job, threads=job.threads or self.threads)
-                if not shared:
-                    task.stream_data = _read(job.stream)
-                    task.audio_data = None if job.audio is None else _read(job.audio)
-                future = client.submit(render_job, task, key=f"fapplayer-batch-{job.index}-{secrets.token_hex(4)}",
-                                       pure=False)
-                by_future[future] = job
-                futures.append(future)
-            for future in distributed.as_completed(futures):
-                job = by_future[future]
+            waiting = list(jobs)
+            completed = distributed.as_completed()
+
+            def submit_more() -> None:
+                # No more items in flight than the cluster has threads (read again each time: an
+                # adaptive cluster grows). Given all at once, Dask queues small batches on the
+                # workers (its own queue holds back only large groups of tasks): an item then
+                # waits behind a long one while another worker idles, and a worker that dies
+                # counts every item it held as attempted.
+                slots = max(1, sum(client.nthreads().values()))
+                while waiting and len(futures) < slots:
+                    job = waiting.pop(0)
+                    task = replace(job, threads=job.threads or self.threads)
+                    if not shared:
+                        task.stream_data = _read(job.stream)
+                        task.audio_data = None if job.audio is None else _read(job.audio)
+                    future = client.submit(render_job, task, key=f"fapplayer-batch-{job.index}-{secrets.token_hex(4)}",
+                                           pure=False)
+                    by_future[future] = job
+                    futures.append(future)
+                    completed.add(future)
+
+            submit_more()
+            for future in completed:
+                job = by_future.pop(future)
+                # Asked while the client still holds the future, so the scheduler still has the task.
+                deaths = client.run_on_scheduler(_deaths, key=future.key)
+                job.attempts = 1 + deaths
                 try:
                     status = future.result()
-                except distributed.KilledWorker:
-                    status = {"status": "failed", "error": "the worker rendering it died on each attempt"}
+                except distributed.KilledWorker:  # every attempt died
+                    job.attempts = max(1, deaths)
+                    status = {"status": "failed", "error": f"the worker rendering it died on each of {job.attempts} attempts"}
                 except Exception as exc:  # noqa: BLE001 - the cluster failed this one task
                     status = {"status": "failed", "error": f"dask: {type(exc).__name__}: {exc}".splitlines()[0]}
                 if status.get("status") == "ok" and "video" in status:
                     _write_back(job.output, status.pop("video"))
-                done(job, status)
                 futures.remove(future)
+                done(job, status)
+                submit_more()
         finally:
             if futures:
                 client.cancel(futures)
