@@ -45,12 +45,6 @@ def import_distributed():
     return distributed
 
 
-def _deaths(dask_scheduler=None, key: str = "") -> int:
-    """On the scheduler: how many workers died running task `key` (Dask's `suspicious` count; 0 if it is gone)."""
-    task = dask_scheduler.tasks.get(key)
-    return 0 if task is None else int(task.suspicious)
-
-
 def _sees_token(path: str, token: str) -> bool:
     try:
         return Path(path).read_text() == token
@@ -140,8 +134,7 @@ class DaskRunner:
             submit_more()
             for future in completed:
                 job = by_future.pop(future)
-                # Asked while the client still holds the future, so the scheduler still has the task.
-                deaths = client.run_on_scheduler(_deaths, key=future.key)
+                deaths = _deaths(client, future.key)
                 job.attempts = 1 + deaths
                 try:
                     status = future.result()
@@ -161,6 +154,23 @@ class DaskRunner:
             client.close()
             if cluster is not None:
                 cluster.close()
+
+
+def _deaths(client, key: str) -> int:
+    """How many workers died running task `key` (the scheduler's `suspicious` count; 0 where it cannot tell).
+
+    Asked while the client still holds the future, so the scheduler still has the task. The
+    function is defined here, nested, so that it travels by value: the scheduler of a cluster
+    need not have fapplayer installed, only its workers.
+    """
+    def suspicious(dask_scheduler=None, key: str = "") -> int:
+        task = dask_scheduler.tasks.get(key)
+        return 0 if task is None else int(task.suspicious)
+
+    try:
+        return int(client.run_on_scheduler(suspicious, key=key))
+    except Exception:  # noqa: BLE001 - a scheduler that refuses to run functions: attempts stay 1
+        return 0
 
 
 def _read(path: Path) -> bytes | None:
