@@ -127,6 +127,33 @@ def test_local_cluster_gives_the_videos_of_play(corpus, tmp_path):
     assert not partials(out)
 
 
+def test_sigterm_stops_a_batch_run_from_python_as_ctrl_c_does(tmp_path):
+    """render_many installs the stop handlers itself (stopping.watch) when no command line did."""
+    import threading
+
+    from fapplayer.batch import BatchInterrupted
+
+    streams = write_streams(tmp_path / "in", 4, 40)
+    out = tmp_path / "out"
+
+    def stop_after_the_first_item():
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline:
+            if (out / "batch.json").exists() and report(out)["counts"]["ok"] >= 1:
+                os.kill(os.getpid(), signal.SIGTERM)
+                return
+            time.sleep(0.01)
+
+    before = signal.getsignal(signal.SIGTERM)
+    threading.Thread(target=stop_after_the_first_item, daemon=True).start()
+    with pytest.raises(BatchInterrupted):
+        render_many(items_for(streams, out), out, jobs=1, progress=False)
+    assert signal.getsignal(signal.SIGTERM) is before
+    data = report(out)
+    assert data["state"] == "interrupted" and 1 <= data["counts"]["ok"] < 4
+    assert not partials(out)
+
+
 def test_a_dask_worker_killed_mid_item_is_retried_and_its_attempts_counted(tmp_path):
     pytest.importorskip("distributed")
     import threading

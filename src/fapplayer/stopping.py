@@ -10,8 +10,8 @@ arrives while pyrender imports trimesh was swallowed there; the run went on and 
 anything is moved into place (output/files.atomic_path, the frame writers' close) and at each
 frame of `play`.
 
-Nothing is recorded unless the command line's handlers are installed (`watch`), so the Python API
-is unaffected.
+Nothing is recorded unless the handlers are installed (`watch`: the command line, and a batch
+run from Python), so the rest of the Python API is unaffected.
 """
 from __future__ import annotations
 
@@ -23,6 +23,7 @@ from contextlib import contextmanager
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
 _stopped_by: list[int] = []  # the stop signal received during `watch`, if any
+_watching: list[bool] = []  # [True] while a `watch` is installed
 
 
 class Stopped(KeyboardInterrupt):
@@ -56,9 +57,10 @@ def watch() -> Iterator[None]:
     """Within the block, stop signals raise `Stopped` and are remembered (main thread only; else nothing)."""
     import threading
 
-    if threading.current_thread() is not threading.main_thread():  # only the main thread gets signals
-        yield
+    if threading.current_thread() is not threading.main_thread() or _watching:
+        yield  # only the main thread gets signals; inside a watch (a batch run by the CLI), it holds
         return
+    _watching.append(True)
     _stopped_by.clear()
     # A signal the run was started ignoring (`nohup`, a shell's background job) stays ignored.
     handlers = {s: signal.signal(s, _stop) for s in STOP_SIGNALS if signal.getsignal(s) is not signal.SIG_IGN}
@@ -68,3 +70,4 @@ def watch() -> Iterator[None]:
         for s, handler in handlers.items():
             signal.signal(s, handler)
         _stopped_by.clear()
+        _watching.clear()

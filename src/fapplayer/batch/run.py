@@ -2,8 +2,6 @@
 from __future__ import annotations
 
 import os
-import signal
-import threading
 from collections.abc import Sequence
 from contextlib import contextmanager
 from pathlib import Path
@@ -12,6 +10,7 @@ from ..cores import usable_core_count
 from ..errors import FapplayerError
 from ..output.files import partials_of
 from ..output.progress import Progress
+from ..stopping import watch
 from .items import BatchItem, check_items
 from .report import FAILED, OK, PENDING, REPORT_NAME, SKIPPED, BatchReport, ItemStatus, is_complete, item_settings, read_report
 from .worker import Job
@@ -64,28 +63,6 @@ def _outdir_lock(outdir: Path):
         yield
     finally:
         os.close(fd)
-
-
-def _stop_here(signum, frame):
-    raise KeyboardInterrupt
-
-
-@contextmanager
-def _signals_interrupt():
-    """SIGTERM and SIGHUP stop a batch the way Ctrl-C does (only the main thread can catch them).
-
-    A signal the batch was started ignoring (`nohup`, a shell's background job) stays ignored.
-    """
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    previous = {s: signal.signal(s, _stop_here) for s in (signal.SIGTERM, signal.SIGHUP)
-                if signal.getsignal(s) is not signal.SIG_IGN}
-    try:
-        yield
-    finally:
-        for s, handler in previous.items():
-            signal.signal(s, handler)
 
 
 def _plan(item: BatchItem, status: ItemStatus, previous: dict, force: bool) -> int | None:
@@ -155,7 +132,7 @@ def render_many(
         runner = LocalPool(processes, per_process)
         description = {"scheduler": "local pool", "processes": processes, "threads": per_process}
 
-    with _outdir_lock(outdir), _signals_interrupt():
+    with _outdir_lock(outdir), watch():  # SIGTERM and SIGHUP stop a batch as Ctrl-C does
         previous = read_report(report_path)
         statuses = [ItemStatus(str(item.stream), _relative(item.output, outdir)) for item in items]
         todo: list[Job] = []

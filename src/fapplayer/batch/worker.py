@@ -26,7 +26,7 @@ from ..errors import BackendError, FapplayerError
 FACES_KEPT = 4
 
 _animators: OrderedDict = OrderedDict()
-_renderer: list = []  # [(key, Renderer)]: the one kept, for jobs that draw the same as the last
+_renderer: list = []  # [Renderer]: the one kept, for jobs that draw the same as the last
 # A Dask worker may run several tasks in threads: GL contexts and the kept Animators are used
 # by one job at a time.
 _lock = threading.Lock()
@@ -91,22 +91,25 @@ def _animator(face: Path | None, fdp: Path | None):
 
 
 def _kept_renderer(face, job: Job):
-    """The kept Renderer if it draws `face` as the job asks, else a new one kept in its place."""
+    """The kept Renderer if it draws `face` as the job asks (player.check_renderer), else a new one kept in its place."""
+    from ..player import check_renderer
     from ..render import Renderer
 
-    key = (id(face), tuple(job.size), job.view, tuple(float(c) for c in job.background[:3]), job.backend)
-    if _renderer and _renderer[0][0] == key and _renderer[0][1].face is face:
-        return _renderer[0][1]
-    drop_renderer()
+    if _renderer:
+        try:
+            check_renderer(_renderer[0], face, job.size, job.view, job.background, job.backend)
+            return _renderer[0]
+        except ValueError:
+            drop_renderer()
     renderer = Renderer(face, job.size, view=job.view, background=job.background, backend=job.backend)
-    _renderer.append((key, renderer))
+    _renderer.append(renderer)
     return renderer
 
 
 def drop_renderer() -> None:
     """Close the kept Renderer, if any (also when the process ends: before the interpreter tears GL down)."""
     while _renderer:
-        _, renderer = _renderer.pop()
+        renderer = _renderer.pop()
         try:
             renderer.close()
         except Exception:  # noqa: BLE001 - a broken context is dropped all the same
@@ -164,7 +167,7 @@ def _play(job: Job) -> dict:
         drop_renderer()  # a bug of ours, or a stop, half-way through a frame
         raise
     finally:
-        if _renderer and _renderer[0][1] is renderer:
+        if _renderer and _renderer[0] is renderer:
             renderer.release()  # the next job may run in another thread (Dask)
     status = {"status": "ok", "frames": result.frames_written, "frames_rendered": result.frames_rendered,
               "warnings": result.warnings}
