@@ -53,7 +53,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
-from fapplayer.cli import face_from_args, parse_size  # noqa: E402
+from fapplayer.cli import face_from_args  # noqa: E402
+from fapplayer.options import parse_size  # noqa: E402
 from fapplayer.player import play  # noqa: E402
 from fapplayer.render import select_backend  # noqa: E402
 from fapplayer.stream import write_fap  # noqa: E402
@@ -66,7 +67,8 @@ def bare_scene(face, size):
     from fapplayer.render.backend import backend_module
     from fapplayer.render.camera import FIELD_OF_VIEW, frame_points
     from fapplayer.render.gpu import draw_batches, draw_key, part_material, texture_of
-    from fapplayer.render.renderer import DEFAULT_BACKGROUND, framing_points
+    from fapplayer.options import DEFAULT_BACKGROUND
+    from fapplayer.render.renderer import framing_points
     from fapplayer.render.shading import is_textured, part_alpha
 
     scene = pyrender.Scene(bg_color=(*DEFAULT_BACKGROUND, 1.0))

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from fapplayer.output.compare import Comparison, Tolerance, compare_images, diff_heatmap, load_rgb
-from fapplayer.output.files import save_png
+from fapplayer.images import save_png
 
 UPDATE_ENV = "FAPPLAYER_UPDATE_GOLDEN"
 

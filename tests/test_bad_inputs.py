@@ -76,7 +76,7 @@ def test_compare_a_huge_png_is_refused_before_decoding(tmp_path, capsys, side):
     a = tmp_path / "a.png"
     _png_header_only(a, side, side)
     err = cli_error(["compare", a, a], capsys)
-    assert "image too large to compare" in err and str(a) in err
+    assert "image too large" in err and str(a) in err
 
 
 @pytest.mark.parametrize("spec", ["psnr=nan", "ssim=nan", "patch=inf", "ssim=2", "psnr=-inf"])

@@ -184,7 +184,7 @@ def test_a_dask_worker_killed_mid_item_is_retried_and_its_attempts_counted(tmp_p
 
 def test_a_worker_that_does_not_share_outdir_sends_the_video_back(corpus, tmp_path):
     from fapplayer.batch.worker import Job, render_job
-    from fapplayer.render import DEFAULT_BACKGROUND
+    from fapplayer.options import DEFAULT_BACKGROUND
 
     root, streams, broken, sequential = corpus
     job = Job(0, Path("/elsewhere/s3.fap"), Path("/elsewhere/out/s3.mp4"), None, None, None, SIZE, "front",
@@ -198,7 +198,8 @@ def test_a_worker_keeps_its_renderer_between_jobs_and_threads(corpus, tmp_path, 
     import threading
 
     from fapplayer.batch import worker
-    from fapplayer.render import DEFAULT_BACKGROUND, Renderer
+    from fapplayer.options import DEFAULT_BACKGROUND
+    from fapplayer.render import Renderer
 
     root, streams, broken, sequential = corpus
     worker.drop_renderer()

@@ -7,14 +7,16 @@ import numpy as np
 import pytest
 
 from fapplayer.cli import main
-from fapplayer.dffd import CacheWarning, Deformer, cache_dir
-from fapplayer.dffd import cache as matrix_cache
+from fapplayer.cache import CacheWarning, cache_dir
+from fapplayer.dffd import Deformer
+from fapplayer import cache, modules
+from fapplayer.dffd import matrices
 
 
 @pytest.fixture(autouse=True)
 def _own_cache(tmp_path, monkeypatch):
     monkeypatch.setenv("FAPPLAYER_CACHE_DIR", str(tmp_path / "cache"))
-    monkeypatch.setattr(matrix_cache, "_write_failed", [], raising=False)
+    cache.new_run()
 
 
 def _setup(n=200, k=8):
@@ -52,11 +54,20 @@ def test_a_well_formed_cache_file_with_the_wrong_content_is_rebuilt(forgery):
     assert path.read_bytes() == good  # rebuilt and written again
 
 
-def test_the_key_holds_the_dffd_code(monkeypatch):
-    before = matrix_cache.cache_key(np.zeros(3))
-    monkeypatch.setattr(matrix_cache, "CODE_HASH", "another algorithm")
-    assert matrix_cache.cache_key(np.zeros(3)) != before
-    assert len(matrix_cache._code_hash()) == 64
+def test_the_key_holds_the_dffd_code_and_what_it_imports(monkeypatch):
+    before = matrices.matrix_key(np.zeros(3))
+    assert {"fapplayer.dffd.sibson_kernel", "fapplayer.cores", "fapplayer.errors"} <= set(
+        modules.dependencies("fapplayer.dffd"))
+    original = modules.source_bytes
+    monkeypatch.setattr(modules, "source_bytes",
+                        lambda name: original(name) + (b"# another algorithm" if name.endswith("sibson_kernel") else b""))
+    cache.code_hash.cache_clear()
+    try:
+        assert matrices.matrix_key(np.zeros(3)) != before
+    finally:
+        monkeypatch.undo()
+        cache.code_hash.cache_clear()
+    assert matrices.matrix_key(np.zeros(3)) == before
 
 
 @pytest.mark.parametrize("where", ["file", "/dev/null"])

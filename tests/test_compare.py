@@ -8,7 +8,7 @@ from PIL import Image
 from fapplayer.cli import main
 from fapplayer.errors import FapplayerError
 from fapplayer.output.compare import Tolerance, compare_images, diff_heatmap, load_rgb
-from fapplayer.output.files import save_png
+from fapplayer.images import save_png
 
 
 def picture(seed=0) -> np.ndarray:
@@ -82,7 +82,7 @@ def test_cli_compare_exit_codes_and_diff(tmp_path, capsys):
 def test_cli_compare_bad_files(tmp_path, capsys):
     (tmp_path / "x.png").write_text("not a png")
     assert main(["compare", str(tmp_path / "x.png"), str(tmp_path / "x.png")]) == 2
-    assert "x.png: not a readable image" in capsys.readouterr().err
+    assert "x.png: image cannot be read" in capsys.readouterr().err
     assert main(["compare", str(tmp_path / "none.png"), str(tmp_path / "x.png")]) == 2
     assert "none.png: image not found" in capsys.readouterr().err
 

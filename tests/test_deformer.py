@@ -6,8 +6,9 @@ import pytest
 import scipy.sparse as sp
 
 import fapplayer.dffd.deformer as deformer_module
-from fapplayer.dffd import (BlendBand, CacheWarning, ControlGroup, Deformer, DffdError, OutsideHullError,
-                            bounding_lattice, cache_dir, sibson_coordinates, triangulate,
+from fapplayer.cache import CacheWarning, cache_dir
+from fapplayer.dffd import (BlendBand, ControlGroup, Deformer, DffdError, OutsideHullError,
+                            bounding_lattice, sibson_coordinates, triangulate,
                             weighted_coordinates)
 
 RNG = np.random.default_rng(7)
@@ -299,9 +300,9 @@ def test_no_cache_and_unwritable_cache(monkeypatch, tmp_path):
     blocker = tmp_path / "file"
     blocker.write_text("not a directory")
     monkeypatch.setenv("FAPPLAYER_CACHE_DIR", str(blocker))
-    from fapplayer.dffd import cache
+    from fapplayer import cache
 
-    monkeypatch.setattr(cache, "_write_failed", [])  # said once a process: let this test see it
+    cache.new_run()  # said once a run: let this test see it
     with pytest.warns(CacheWarning, match="cannot be written"):
         d = Deformer.build(rest, first, second, fixed)
     assert d.matrix.shape == (len(rest), len(first))

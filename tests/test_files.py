@@ -6,7 +6,7 @@ import os
 import numpy as np
 import pytest
 
-from fapplayer.output import files
+from fapplayer import files, images
 
 
 def _umask_mode() -> int:
@@ -18,7 +18,7 @@ def _umask_mode() -> int:
 def test_written_files_get_the_umask_mode_and_no_partial_stays(tmp_path):
     files.write_bytes(tmp_path / "a.bin", b"x")
     files.write_text(tmp_path / "b.txt", "y\n")
-    files.save_png(np.zeros((4, 4, 3), np.uint8), tmp_path / "c.png")
+    images.save_png(np.zeros((4, 4, 3), np.uint8), tmp_path / "c.png")
     for name in ("a.bin", "b.txt", "c.png"):
         assert (tmp_path / name).stat().st_mode & 0o777 == _umask_mode()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a.bin", "b.txt", "c.png"]

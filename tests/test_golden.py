@@ -116,7 +116,7 @@ def test_neutral_golden_survives_another_rasteriser(tmp_path, name):
         setup = setup.format(str(song / "song.WRL"), str(song / "song.fdp"))
     out = tmp_path / "osmesa.png"
     code = setup + f"""
-from fapplayer.output.files import save_png
+from fapplayer.images import save_png
 from fapplayer.render import Renderer
 with Renderer(make(*args), {SIZE!r}, backend="osmesa") as r:
     save_png(r.render(), {str(out)!r})

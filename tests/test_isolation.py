@@ -4,7 +4,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from fapplayer.dffd import cache_dir
+from fapplayer.cache import cache_dir
 
 
 def test_the_dffd_cache_of_a_test_is_a_temporary_folder_of_this_run():

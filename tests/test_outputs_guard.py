@@ -77,7 +77,7 @@ def test_a_png_pattern_covers_every_file_it_numbers(tmp_path, capsys):
     Image.new("RGB", (16, 16)).save(a)
     Image.new("RGB", (16, 16)).save(b)
     _refused(["compare", a, b, "--diff", frames / "%05d.png"], capsys, a)
-    from fapplayer.output.files import check_outputs
+    from fapplayer.files import check_outputs
 
     with pytest.raises(OutputError, match="is the input"):
         check_outputs({"-o": frames / "%05d.png"}, {"--audio": a})
@@ -85,14 +85,14 @@ def test_a_png_pattern_covers_every_file_it_numbers(tmp_path, capsys):
 
 
 def test_two_outputs_that_are_one_file(tmp_path):
-    from fapplayer.output.files import check_outputs
+    from fapplayer.files import check_outputs
 
     with pytest.raises(OutputError, match="are one file"):
         check_outputs({"-o": tmp_path / "x.obj", "--fdp-out": tmp_path / "sub" / ".." / "x.obj"})
 
 
 def test_pattern_number():
-    from fapplayer.output.files import pattern_number
+    from fapplayer.files import pattern_number
 
     assert pattern_number("%05d.png", "00012.png") == 12
     assert pattern_number("%05d.png", "123456.png") == 123456

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from fapplayer.errors import FapplayerError
-from fapplayer.cli import parse_color, parse_size, parse_values
+from fapplayer.options import parse_color, parse_size, parse_values
 from fapplayer.output.sheet import expression_cells, make_sheet, sweep_cells, viseme_cells
 
 

@@ -88,7 +88,7 @@ def test_a_signal_during_play_leaves_nothing_and_no_ffmpeg(tmp_path, signum, out
 
 
 def test_the_next_run_removes_partials_of_dead_processes_only(tmp_path):
-    from fapplayer.output.files import check_outputs, partial_path
+    from fapplayer.files import check_outputs, partial_path
 
     dead = subprocess.Popen([sys.executable, "-c", "pass"])
     dead.wait()
@@ -141,7 +141,7 @@ def test_a_stop_that_a_library_swallows_still_stops_play_and_leaves_nothing(tmp_
 
 
 def test_nothing_moves_into_place_after_a_stop_and_the_stop_is_forgotten_after_the_run(tmp_path):
-    from fapplayer.output.files import write_text
+    from fapplayer.files import write_text
     from fapplayer.stopping import Stopped, watch
 
     with watch():

@@ -25,7 +25,7 @@ HERE = Path(__file__).resolve().parent
 DATA = HERE.parent / "src" / "fapplayer" / "face" / "data"
 sys.path.insert(0, str(HERE.parent / "src"))
 
-from fapplayer.output.files import atomic_path  # noqa: E402
+from fapplayer.files import atomic_path  # noqa: E402
 
 
 def read_obj(path: Path):

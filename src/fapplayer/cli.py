@@ -15,74 +15,18 @@ from collections.abc import Sequence
 from .errors import FaceFormatError, FapplayerError
 
 # ---------------------------------------------------------------------------- arguments
-# "studio" is the renderer's own background (render.DEFAULT_BACKGROUND), looked up when asked
-# for: importing the renderer here would make every command, `info` too, load numba.
-COLOR_NAMES = {"white": (1.0, 1.0, 1.0), "black": (0.0, 0.0, 0.0), "grey": (0.5, 0.5, 0.5), "gray": (0.5, 0.5, 0.5),
-               "studio": None, "blue": (0.16, 0.22, 0.32), "green": (0.0, 0.69, 0.25)}
-
-
-def parse_size(text: str) -> tuple[int, int]:
-    """"640x480" -> (640, 480)."""
-    w, sep, h = text.lower().partition("x")
-    try:
-        size = (int(w), int(h))
-    except ValueError:
-        size = None
-    if not sep or size is None or min(size) < 16 or max(size) > 8192:
-        raise FapplayerError(f"bad size {text!r}: expected WIDTHxHEIGHT, e.g. 640x480 (16 to 8192 pixels)")
-    return size
-
-
-def parse_color(text: str) -> tuple[float, float, float]:
-    """"#rrggbb", "r,g,b" (0-255, or 0-1 when all are ≤ 1 with a decimal point) or a name -> floats 0..1."""
-    t = text.strip().lower()
-    if t == "studio":
-        from .render import DEFAULT_BACKGROUND
-
-        return DEFAULT_BACKGROUND
-    if t in COLOR_NAMES:
-        return COLOR_NAMES[t]
-    try:
-        if t.startswith("#") and len(t) == 7:
-            return tuple(int(t[k:k + 2], 16) / 255.0 for k in (1, 3, 5))
-        parts = [float(p) for p in t.split(",")]
-        if len(parts) == 3:
-            unit = "." in t and all(0 <= p <= 1 for p in parts)
-            rgb = tuple(p if unit else p / 255.0 for p in parts)
-            if all(0 <= c <= 1 for c in rgb):
-                return rgb
-    except ValueError:
-        pass
-    raise FapplayerError(f"bad colour {text!r}: expected #rrggbb, R,G,B (0-255) or one of {', '.join(COLOR_NAMES)}")
-
-
-MAX_FAP_VALUE = 1e6  # beyond any FAP's range (rotations in 1e-5 rad reach about 3e5)
-
-
-def parse_values(text: str) -> list[float]:
-    """"0,256,512" -> [0.0, 256.0, 512.0] (finite, within ±MAX_FAP_VALUE)."""
-    try:
-        values = [float(v) for v in text.split(",") if v.strip()]
-    except ValueError:
-        values = []
-    if not values or not all(abs(v) <= MAX_FAP_VALUE for v in values):
-        raise FapplayerError(f"bad --values {text!r}: expected numbers within ±{MAX_FAP_VALUE:g} separated by "
-                             "commas, e.g. 0,256,512,1024")
-    return values
+from .options import BACKEND_NAMES, COLOR_NAMES, VIEWS, check_fps, parse_color, parse_size, parse_values  # noqa: E402
 
 
 def add_render_arguments(parser, default_size: str) -> None:
     """The face and picture options `fapplayer play` and `sheet` share."""
-    from .render import VIEWS
-    from .render.backend import BACKENDS
-
     parser.add_argument("--face", metavar="MESH", help="face mesh (VRML, OBJ, PLY, GLB); default the built-in head")
     parser.add_argument("--fdp", metavar="FDP", help="feature points of --face (Xface .fdp or JSON)")
     parser.add_argument("--size", default=default_size, metavar="WxH", help=f"picture size (default {default_size})")
     parser.add_argument("--view", choices=tuple(VIEWS), default="front")
     parser.add_argument("--background", default="studio", metavar="COLOUR",
                         help="#rrggbb, R,G,B (0-255) or a name: " + ", ".join(COLOR_NAMES) + " (default studio)")
-    parser.add_argument("--backend", choices=tuple(BACKENDS), help="offscreen GL (default $FAPPLAYER_BACKEND or egl)")
+    parser.add_argument("--backend", choices=BACKEND_NAMES, help="offscreen GL (default $FAPPLAYER_BACKEND or egl)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar or summary line")
 
 
@@ -148,7 +92,7 @@ def _cmd_info(args: argparse.Namespace) -> int:
 def _cmd_play(args: argparse.Namespace) -> int:
     """fapplayer play STREAM -o OUT."""
     from . import player
-    from .output.files import check_outputs
+    from .files import check_outputs
 
     check_outputs({"-o": args.output}, {"STREAM": args.stream, "--audio": args.audio,
                                         **face_inputs(args.face, args.fdp)})
@@ -176,8 +120,6 @@ class _ItemOptionParser(argparse.ArgumentParser):
 
 def _item_option_parser(args: argparse.Namespace) -> argparse.ArgumentParser:
     """The options a manifest row may give, defaulting to the batch's own."""
-    from .render import VIEWS
-
     p = _ItemOptionParser(prog="options", add_help=False)
     p.add_argument("--face", default=args.face)
     p.add_argument("--fdp", default=args.fdp)
@@ -253,7 +195,7 @@ def _cmd_batch(args: argparse.Namespace) -> int:
 def _cmd_sheet(args: argparse.Namespace) -> int:
     """fapplayer sheet -o OUT.png."""
     from .output import sheet
-    from .output.files import check_outputs
+    from .files import check_outputs
 
     check_outputs({"-o": args.output}, {"--stream": args.stream, **face_inputs(args.face, args.fdp)})
     face = face_from_args(args.face, args.fdp)
@@ -281,7 +223,8 @@ def _cmd_sheet(args: argparse.Namespace) -> int:
 def _cmd_compare(args: argparse.Namespace) -> int:
     """fapplayer compare A.png B.png."""
     from .output.compare import Tolerance, compare_images, diff_heatmap, load_rgb
-    from .output.files import check_outputs, save_png
+    from .files import check_outputs
+    from .images import save_png
 
     check_outputs({"--diff": args.diff}, {"A": args.a, "B": args.b})
     tolerance = Tolerance.parse(args.tolerance)
@@ -304,7 +247,7 @@ def _cmd_fit(args: argparse.Namespace) -> int:
     from .face import photos
     from .face.export import face_files
     from .face.fit import read_targets
-    from .output.files import check_outputs
+    from .files import check_outputs
 
     outputs = {("-o" if what == "the mesh" else "--fdp-out" if what == "the FDP" else what): path
                for what, path in face_files(args.output, args.fdp_out).items()}
@@ -374,8 +317,8 @@ def _cmd_say(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from . import speech
-    from .output.files import atomic_path, check_outputs
-    from .output.video import check_fps, output_kind
+    from .files import atomic_path, check_outputs
+    from .output.video import output_kind
     from .player import play
     from .stream import write_fap
 
@@ -411,8 +354,7 @@ def _cmd_say(args: argparse.Namespace) -> int:
 def _cmd_visemes(args: argparse.Namespace) -> int:
     """fapplayer visemes TIMINGS -o OUT.fap."""
     from . import speech
-    from .output.files import check_outputs
-    from .output.video import check_fps
+    from .files import check_outputs
     from .stream import write_fap
 
     check_outputs({"-o": args.output}, {"TIMINGS": args.timings})
@@ -479,7 +421,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
     from .demostreams import demo_stream
     from .output.sheet import StreamFrames, expression_cells, render_sheet
-    from .output.files import check_outputs
+    from .files import check_outputs
     from .player import play
 
     out = Path(args.out)
@@ -515,7 +457,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     print(f"wrote {picture}")
     # The README's first pictures: the built-in head at rest, from the front and three-quarter.
     from .face import default_face
-    from .output.files import save_png
+    from .images import save_png
     from .render import Renderer
 
     for view, name in (("front", "ict_neutral.png"), ("three-quarter", "ict_three_quarter.png")):
@@ -628,9 +570,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("demo", help="render the built-in demonstration (what `make demo` runs)")
     p.add_argument("--out", default="renders", help="folder for demo.mp4 and expressions.png (default renders)")
-    from .render.backend import BACKENDS
-
-    p.add_argument("--backend", choices=tuple(BACKENDS), help="offscreen GL (default $FAPPLAYER_BACKEND or egl)")
+    p.add_argument("--backend", choices=BACKEND_NAMES, help="offscreen GL (default $FAPPLAYER_BACKEND or egl)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_demo)
     return parser
@@ -641,7 +581,7 @@ _caches_said: list[str] = []  # an unwritable cache is said once a run, whicheve
 
 def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
     """A Python warning (the caches, numpy) as one `warning:` line, like the program's own."""
-    from .dffd import CacheWarning
+    from .cache import CacheWarning
 
     if issubclass(category, CacheWarning):
         if _caches_said:

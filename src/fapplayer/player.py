@@ -19,11 +19,12 @@ import numpy as np
 
 from .cores import run_on_helper_core
 from .errors import FapplayerError
-from .output.files import check_outputs
+from .files import check_outputs
 from .output.progress import Progress
-from .output.video import check_fps, open_writer
+from .output.video import open_writer
 from .face import default_face
-from .render import DEFAULT_BACKGROUND, Renderer
+from .options import DEFAULT_BACKGROUND, check_fps
+from .render import Renderer
 from .stopping import raise_if_stopped
 from .stream import as_stream
 

@@ -7,7 +7,7 @@ land inside a library that catches everything: trimesh wraps each optional impor
 arrives while pyrender imports trimesh was swallowed there; the run went on and wrote its output
 (seen for SIGTERM and SIGINT 1.6-2.1 s into `fapplayer play`). So the stop is also recorded, and
 `raise_if_stopped` raises it again at the points that must not be passed after a stop: before
-anything is moved into place (output/files.atomic_path, the frame writers' close) and at each
+anything is moved into place (files.atomic_path, the frame writers' close) and at each
 frame of `play`.
 
 Nothing is recorded unless the handlers are installed (`watch`: the command line, and a batch

@@ -22,7 +22,7 @@ from os import PathLike
 import numpy as np
 
 from .errors import FapFormatError, read_input
-from .output.files import write_text
+from .files import write_text
 from .mpeg4.faps import FAPS, N_FAPS
 from .mpeg4.highlevel import HIGHLEVEL_FIELDS, HIGHLEVEL_NAMES, SELECTION_DEFAULTS
 _VISEME_FIELDS = tuple(f.name for f in HIGHLEVEL_FIELDS[1])

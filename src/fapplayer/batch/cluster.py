@@ -182,7 +182,7 @@ def _read(path: Path) -> bytes | None:
 
 def _write_back(path: Path, data: bytes) -> None:
     """A video that came back from a worker, written atomically into OUTDIR."""
-    from ..output.files import write_bytes
+    from ..files import write_bytes
 
     path.parent.mkdir(parents=True, exist_ok=True)
     write_bytes(path, data)

@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..errors import FapplayerError
-from ..render import DEFAULT_BACKGROUND
+from ..options import DEFAULT_BACKGROUND
 
 STREAM_SUFFIX = ".fap"
 AUDIO_SUFFIXES = (".wav", ".WAV")

@@ -19,7 +19,7 @@ from collections.abc import Callable
 from multiprocessing.connection import wait
 
 from ..cores import run_on_cores, worker_cores
-from ..output.files import partials_of
+from ..files import partials_of
 from .worker import Job
 
 #: Times a job is started before a worker death fails it.

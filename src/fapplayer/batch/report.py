@@ -14,7 +14,7 @@ import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from ..output.files import write_text
+from ..files import write_text
 from ..output.probe import probe_video
 from .items import BatchItem
 

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from ..cores import usable_core_count
 from ..errors import FapplayerError
-from ..output.files import partials_of
+from ..files import partials_of
 from ..output.progress import Progress
 from ..stopping import watch
 from .items import BatchItem, check_items

@@ -13,7 +13,7 @@ import numpy as np
 import scipy.sparse as sp
 from numba import njit
 
-from . import cache as matrix_cache
+from . import matrices
 from .sibson import DffdError, OutsideHullError, sibson_coordinates
 from .weights import weighted_coordinates
 
@@ -237,8 +237,8 @@ class Deformer:
                     parts += [np.asarray(g.targets, np.int64), np.asarray(g.sources, np.int64)]
                     if isinstance(g, BlendBand):
                         parts.append(g.shares)
-            key = matrix_cache.cache_key(*parts)
-            cached = matrix_cache.load_matrices(key, [(len(rest), k + s), (k + s, k)])
+            key = matrices.matrix_key(*parts)
+            cached = matrices.load_matrices(key, [(len(rest), k + s), (k + s, k)])
             if cached is not None:
                 return cls(rest, *cached)
         level2 = np.vstack([first, second])
@@ -252,7 +252,7 @@ class Deformer:
             W.sum_duplicates()
             W.sort_indices()
         if key is not None:
-            matrix_cache.save_matrices(key, W_vertex, W_second)
+            matrices.save_matrices(key, W_vertex, W_second)
         return cls(rest, W_vertex, W_second)
 
     def deform(self, dq: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:

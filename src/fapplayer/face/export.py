@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import FaceFormatError
-from ..output.files import check_outputs, write_bytes
+from ..files import check_outputs, write_bytes
 from .fdpjson import write_fdp_json
 from .model import FaceModel
 

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import FaceFormatError
-from ..output.files import write_bytes
+from ..files import write_bytes
 from .axes import parse_axes
 from .fdp import FdpEntry, FdpSpec, fapu_from_distances
 from .model import FaceModel

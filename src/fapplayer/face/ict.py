@@ -378,8 +378,8 @@ def _cached() -> FaceModel:
     import pickle
     import warnings
 
-    from ..dffd.cache import CacheWarning, cache_dir
-    from ..output.files import write_bytes
+    from ..cache import CacheWarning, cache_dir
+    from ..files import write_bytes
 
     path = cache_dir() / f"ict_head_{_cache_key()}.pickle"
     try:

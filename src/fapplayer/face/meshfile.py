@@ -5,6 +5,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..errors import FaceFormatError
+from ..images import open_image
 from .model import FacePart
 
 
@@ -38,19 +39,18 @@ def load_texture(path: Path, *, owner: Path, item: str, warnings: list[str], tga
     `tga_stored_top_down`: take a TGA's rows in stored order, top first, whatever its header's
     origin flag says (see vrml.py for why).
     """
-    from PIL import Image, UnidentifiedImageError
+    from PIL import Image
 
-    if not path.is_file():
+    if not path.exists():
         warnings.append(f"{owner}: {item}: texture {path.name!r} not found at {path}; using the flat material colour")
         return None
     try:
-        with Image.open(path) as im:
-            im.load()  # PIL applies the file's own row order (TGA bottom-up), so this is right way up
-            image = im.copy()
-            if tga_stored_top_down and im.format == "TGA" and im.info.get("orientation", 1) < 0:
-                image = image.transpose(Image.Transpose.FLIP_TOP_BOTTOM)
-    except (OSError, UnidentifiedImageError, ValueError, SyntaxError) as exc:
-        raise FaceFormatError(f"{item}: texture {path.name!r} cannot be read ({exc})", owner) from None
+        image = open_image(path, f"texture {path.name!r}", FaceFormatError)
+    except FaceFormatError as exc:  # named by the face that asks for it
+        raise FaceFormatError(f"{item}: {exc.reason}", owner) from None
+    # PIL applied the file's own row order (TGA bottom-up), so this is right way up
+    if tga_stored_top_down and image.format == "TGA" and image.info.get("orientation", 1) < 0:
+        image = image.transpose(Image.Transpose.FLIP_TOP_BOTTOM)
     return rgb_or_rgba(image)
 
 

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import FaceFormatError
-from ..output.files import write_bytes
+from ..files import write_bytes
 from .meshfile import MeshFile, load_texture
 from .model import FaceModel, FacePart
 

@@ -14,10 +14,10 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import FapplayerError
+from ..images import open_image
 
 PATCH = 8  # pixels per side of the tiles the worst-patch score is taken over (smaller images: one tile)
 MIN_SIDE = 3  # SSIM's smallest window: a structure score needs at least 3x3 pixels
-MAX_PIXELS = 8192 * 8192  # the largest picture fapplayer renders; beyond, a file is refused before decoding
 
 
 @dataclass(frozen=True)
@@ -85,21 +85,7 @@ class Comparison:
 
 def load_rgb(path: str | os.PathLike) -> np.ndarray:
     """An image file as (h, w, 3) uint8 RGB; FapplayerError when it cannot be read."""
-    from PIL import Image, UnidentifiedImageError
-
-    p = Path(path)
-    if not p.is_file():
-        raise FapplayerError("image not found", p)
-    try:
-        with Image.open(p) as im:  # reads the header only: the size is known before decoding
-            if im.width * im.height > MAX_PIXELS:
-                raise FapplayerError(f"image too large to compare: {im.width}x{im.height} pixels "
-                                     f"(at most {MAX_PIXELS:,} pixels)", p)
-            return np.asarray(im.convert("RGB"))
-    except Image.DecompressionBombError as exc:  # Pillow's own limit, met while opening
-        raise FapplayerError(f"image too large to compare ({exc})".split(" could be decompression")[0], p) from None
-    except (UnidentifiedImageError, OSError) as exc:
-        raise FapplayerError(f"not a readable image ({exc})", p) from None
+    return np.asarray(open_image(path, "image").convert("RGB"))
 
 
 def _ssim_map(a: np.ndarray, b: np.ndarray) -> tuple[float, np.ndarray]:

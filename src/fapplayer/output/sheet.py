@@ -15,9 +15,11 @@ from ..animate import Animator
 from ..errors import FapplayerError
 from ..face import default_face
 from ..mpeg4 import EXPRESSIONS, FULL, N_FAPS, VISEMES, fap_info
-from ..render import DEFAULT_BACKGROUND, Renderer
+from ..options import DEFAULT_BACKGROUND
+from ..render import Renderer
 from ..stream import as_stream
-from .files import check_outputs, save_png
+from ..files import check_outputs
+from ..images import save_png
 
 MAX_CELLS = 400  # pictures on one sheet: a readable page, a bounded render
 MAX_SIDE = 16384  # pixels per side of the sheet (about 0.8 GB of RGB at the most)

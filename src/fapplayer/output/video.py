@@ -23,8 +23,9 @@ import numpy as np
 
 from ..cores import helper_core, run_on_helper_core, start_as_helper, usable_core_count
 from ..errors import FapplayerError, OutputError
+from ..options import check_fps
 from ..stopping import raise_if_stopped
-from .files import check_writable, partial_path, pattern_number, write_failure
+from ..files import check_writable, partial_path, pattern_number, write_failure
 
 QUEUE_FRAMES = 4  # enough to ride over an encoder hiccup, small enough to stay in cache
 # veryfast with the cheapest sub-pixel refinement and diamond motion search: encoding shares the
@@ -32,22 +33,6 @@ QUEUE_FRAMES = 4  # enough to ride over an encoder hiccup, small enough to stay 
 # (2.53 -> 2.12 ms at 640x480, inside `play`) for a file 4 % larger at crf 18 (PSNR against
 # the frames 53.4 dB instead of 54.3: both far past visible loss).
 H264_OPTIONS = ["-preset", "veryfast", "-x264-params", "subme=1:me=dia", "-crf", "18", "-movflags", "+faststart"]
-
-
-FPS_RANGE = (0.1, 1000.0)  # frame rates a video is written at: ffmpeg's rational rates and GIF delays hold them
-
-
-def check_fps(fps: float, what: str = "the frame rate", path: str | os.PathLike | None = None) -> float:
-    """`fps` as a float when it is a usable frame rate, else a one-line error saying what it was."""
-    try:
-        value = float(fps)
-    except (TypeError, ValueError):
-        value = float("nan")
-    lo, hi = FPS_RANGE
-    if not lo <= value <= hi:  # NaN fails too
-        raise FapplayerError(f"{what} must be {lo:g} to {hi:g} fps, found {fps:g}" if isinstance(fps, (int, float))
-                             else f"{what} must be {lo:g} to {hi:g} fps, found {fps!r}", path)
-    return value
 
 
 def x264_threads() -> int:

@@ -13,8 +13,7 @@
 - lighting.py + kernels.py: soft three-point lighting computed per vertex (numba), drawn with
   pyrender's FLAT pass, which costs a fifth of its PBR shader on Mesa's software rasteriser.
 """
-from .backend import BACKENDS, backend_name, select_backend
-from .camera import VIEWS
-from .renderer import DEFAULT_BACKGROUND, Renderer
+from .backend import BACKENDS, select_backend
+from .renderer import Renderer
 
-__all__ = ["BACKENDS", "DEFAULT_BACKGROUND", "VIEWS", "Renderer", "backend_name", "select_backend"]
+__all__ = ["BACKENDS", "Renderer", "select_backend"]

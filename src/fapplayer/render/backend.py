@@ -13,20 +13,12 @@ import sys
 from types import ModuleType
 
 from ..errors import BackendError
+from ..options import BACKEND_NAMES, backend_name
 from . import egl, osmesa
 
-#: Backend modules by name, in the shape of pyrender's platforms/.
+#: Backend modules by name (options.BACKEND_NAMES), in the shape of pyrender's platforms/.
 BACKENDS: dict[str, ModuleType] = {"egl": egl, "osmesa": osmesa}
-DEFAULT_BACKEND = "egl"
-ENV_VAR = "FAPPLAYER_BACKEND"
-
-
-def backend_name(name: str | None = None) -> str:
-    """The backend to use: `name`, else $FAPPLAYER_BACKEND, else "egl"."""
-    chosen = (name or os.environ.get(ENV_VAR) or DEFAULT_BACKEND).strip().lower()
-    if chosen not in BACKENDS:
-        raise BackendError(f"unknown backend {chosen!r}: expected one of {', '.join(BACKENDS)}")
-    return chosen
+assert tuple(BACKENDS) == BACKEND_NAMES
 
 
 def backend_module(name: str | None = None) -> ModuleType:

@@ -11,9 +11,7 @@ import math
 import numpy as np
 
 from ..geometry import rotation
-
-#: View name -> camera yaw in degrees (positive: the camera moves towards the face's left, +x).
-VIEWS = {"front": 0.0, "three-quarter": 35.0, "profile": 90.0}
+from ..options import VIEWS
 FIELD_OF_VIEW = math.radians(25.0)  # a long-ish lens: portrait perspective, little distortion
 MARGIN = 0.18  # free space around the framed points, as a share of their extent
 

@@ -11,14 +11,14 @@ import numpy as np
 
 from ..errors import BackendError
 from ..face.model import FaceModel
+from ..options import DEFAULT_BACKGROUND, VIEWS
 from .backend import backend_module, select_backend
-from .camera import FIELD_OF_VIEW, VIEWS, frame_points, three_point_lights
+from .camera import FIELD_OF_VIEW, frame_points, three_point_lights
 from .lighting import ThreePointLighting
 from .shading import PartShading, is_textured, part_alpha
 
 T = TypeVar("T")
 
-DEFAULT_BACKGROUND = (0.93, 0.93, 0.92)  # a light studio grey
 CHIN_MARGIN = 0.04  # share of the feature points' height kept below the chin
 #: A frame counts as drawn when this share of sampled pixels differs from the background.
 MIN_DRAWN_SHARE = 0.002

@@ -15,10 +15,9 @@ from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
 from pathlib import Path
 
-import numpy as np
 
-from ..errors import FapplayerError, OutputError
-from ..stopping import raise_if_stopped
+from .errors import FapplayerError, OutputError
+from .stopping import raise_if_stopped
 
 _MIN_FREE = 4096  # bytes: less than a block free is a full disk
 
@@ -247,14 +246,3 @@ def write_text(path: str | os.PathLike, text: str, *, after_stop: bool = False) 
         with open(tmp, "w", encoding="utf-8", newline="\n") as fh:
             fh.write(text)
     return Path(path)
-
-
-def save_png(image: np.ndarray, path: str | os.PathLike) -> Path:
-    """Write an RGB image to `path` through a partial name (nothing half-written on failure)."""
-    from PIL import Image
-
-    p = Path(path)
-    check_writable(p)
-    with atomic_path(p) as tmp:
-        Image.fromarray(np.ascontiguousarray(image)).save(tmp, format="PNG")
-    return p
