@@ -25,7 +25,9 @@ sys.path.insert(0, str(ROOT / "src"))
 
 from fapplayer.animate import Animator  # noqa: E402
 from fapplayer.errors import FapplayerError  # noqa: E402
-from fapplayer.face import FaceModel, FacePart, builtin_head, load_face  # noqa: E402
+from fapplayer.face import FaceModel, FacePart
+from fapplayer.heads import default_face
+from fapplayer.face.io import load_face  # noqa: E402
 from fapplayer.mpeg4.profiles import EXPRESSION_TABLE, VISEME_TABLE  # noqa: E402
 
 SHARED = ROOT.parent / "shared"
@@ -122,15 +124,15 @@ def bench(face: FaceModel) -> None:
 
 
 def main() -> int:
-    from fapplayer.face import ict
+    from fapplayer.heads.ict.build import forget_built_head
 
-    builtin_head()  # builds the head once and caches it on disk
-    ict._cached.cache_clear()
+    default_face()  # builds the head once and caches it on disk
+    forget_built_head()
     t = time.perf_counter()
-    builtin_head()
+    default_face()
     print(f"built-in head read from its on-disk cache: {time.perf_counter() - t:.3f} s")
     try:
-        bench(builtin_head())
+        bench(default_face())
     except FapplayerError as e:
         print(f"\nbuilt-in head: cannot set up its DFFD: {e.user_message()}")
     song = SHARED / "faces" / "song"

@@ -34,7 +34,7 @@ sys.path.insert(0, str(ROOT / "src"))
 
 from fapplayer.batch import choose_split  # noqa: E402
 from fapplayer.cores import usable_core_count  # noqa: E402
-from fapplayer.demostreams import demo_stream  # noqa: E402
+from fapplayer.stream.demo import demo_stream  # noqa: E402
 from fapplayer.stream import FapStream, write_fap  # noqa: E402
 
 
@@ -74,7 +74,7 @@ def play_loop(streams: list[Path], out: Path, size: str) -> float:
 
 
 def play_in_process(streams: list[Path], out: Path, size: str) -> float:
-    code = ("import sys, time; from fapplayer.face import default_face; from fapplayer.player import play; "
+    code = ("import sys, time; from fapplayer.heads import default_face; from fapplayer.player import play; "
             "t0 = time.perf_counter(); face = default_face(); size = tuple(map(int, sys.argv[2].split('x'))); "
             "[play(s, sys.argv[1] + '/' + s.rsplit('/', 1)[1][:-4] + '.mp4', face=face, size=size, "
             "progress=False) for s in sys.argv[3:]]; print(time.perf_counter() - t0)")

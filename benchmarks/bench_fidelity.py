@@ -38,7 +38,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
 from fapplayer.animate import Animator  # noqa: E402
-from fapplayer.face import builtin_head  # noqa: E402
+from fapplayer.heads import default_face  # noqa: E402
 from fapplayer.mpeg4.faps import fap_values  # noqa: E402
 
 IDENTITY_SEEDS = (1, 2)  # other people, from ICT's identity modes: the rules must hold on them too
@@ -154,7 +154,7 @@ def expressions(anim: Animator) -> None:
 
 def person(face, seed: int):
     """A plausible other person: the neutral ICT head + sum_k w_k identity mode k, w ~ N(0, 1)."""
-    from fapplayer.face.ict import ict_identity_modes
+    from fapplayer.heads.ict.identity import ict_identity_modes
 
     modes = ict_identity_modes()
     w = np.random.default_rng(seed).normal(size=len(next(iter(modes.values()))))
@@ -163,7 +163,7 @@ def person(face, seed: int):
 
 
 def main() -> int:
-    face = builtin_head()
+    face = default_face()
     for k, f in enumerate([face] + [person(face, seed) for seed in IDENTITY_SEEDS]):
         t = time.perf_counter()
         anim = Animator(f)

@@ -21,16 +21,16 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 from test_fit_identity import person, rms  # noqa: E402
 
-from fapplayer.face import builtin_head  # noqa: E402
+from fapplayer.heads import default_face  # noqa: E402
 from fapplayer.face.fit import fit_face  # noqa: E402
-from fapplayer.face.ict import ict_identity_modes  # noqa: E402
+from fapplayer.heads.ict.identity import ict_identity_modes  # noqa: E402
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--trials", type=int, default=5)
     args = parser.parse_args()
-    head, modes = builtin_head(), ict_identity_modes()
+    head, modes = default_face(), ict_identity_modes()
     fit_face(head, {k: fp.position for k, fp in head.feature_points.items()})  # warm-up (numba, caches)
     for label, known in (("30 modes, all known", 30), ("30 modes, 20 known", 20)):
         print(f"== {label}")

@@ -147,7 +147,7 @@ def demo_stream(frames: int | None, moving_only: bool = False):
     `moving_only` keeps only the frames whose values differ from the frame before (the stream
     holds each expression for a while), so that every frame has to be drawn anew.
     """
-    from fapplayer.demostreams import expression_stream
+    from fapplayer.stream.demo import expression_stream
     from fapplayer.stream import FapStream
 
     s = expression_stream()

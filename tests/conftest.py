@@ -23,7 +23,7 @@ def shared_path(*parts: str) -> Path:
 def face_and_animator():
     """The default face (what `fapplayer play` uses without --face) and an Animator of it."""
     from fapplayer.animate import Animator
-    from fapplayer.face import default_face
+    from fapplayer.heads import default_face
 
     face = default_face()
     return face, Animator(face)
@@ -32,13 +32,13 @@ def face_and_animator():
 def named_face(name: str):
     """A test face by name: "ict" (the built-in head), "song" (../shared) or "symmetric"."""
     if name == "song":
-        from fapplayer.face import load_face
+        from fapplayer.face.io import load_face
         return load_face(shared_path("faces", "song", "song.WRL"), shared_path("faces", "song", "song.fdp"))
     if name == "symmetric":
-        from fapplayer.face import symmetric_head
+        from fapplayer.heads.symmetric import symmetric_head
         return symmetric_head()
-    from fapplayer.face import builtin_head
-    return builtin_head()
+    from fapplayer.heads import default_face
+    return default_face()
 
 
 @pytest.fixture(autouse=True, scope="session")

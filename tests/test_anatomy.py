@@ -267,7 +267,7 @@ def test_other_parts_turn_rigidly_with_the_head():
 
 
 def test_mirror_faps_mirror_with_the_anatomy_on_the_symmetric_head():
-    from fapplayer.face.symmetric import mirror_vertex_index
+    from fapplayer.heads.symmetric.head import mirror_vertex_index
 
     anim = animator("symmetric")
     assert anim.hinge is not None

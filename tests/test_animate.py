@@ -146,7 +146,7 @@ def test_one_eyelid_does_not_move_the_other(anim):
 
 
 def test_left_and_right_faps_are_mirror_images_on_the_symmetric_head(symmetric):
-    from fapplayer.face.symmetric import mirror_vertex_index
+    from fapplayer.heads.symmetric.head import mirror_vertex_index
 
     anim = symmetric
     for left, right in LEFT_RIGHT:

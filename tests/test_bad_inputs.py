@@ -101,7 +101,7 @@ def test_fit_targets_must_be_real_coordinates(tmp_path, capsys, point, shown):
 
 
 def test_an_fdp_vertex_number_of_400_digits(tmp_path):
-    from fapplayer.face.fdpjson import read_fdp_json
+    from fapplayer.face.io.fdpjson import read_fdp_json
 
     p = tmp_path / "f.fdp.json"
     p.write_text('{"feature_points": {"2.1": {"part": "skin", "vertex": ' + "9" * 400 + "}}}")
@@ -145,7 +145,7 @@ def test_sheet_columns_beyond_the_cells_are_the_cells(tmp_path):
     (".glb", b"\x00\xff" * 100, "not a GLB file"),
 ])
 def test_random_bytes_as_a_mesh_say_so(tmp_path, suffix, data, message):
-    from fapplayer.face import load_face
+    from fapplayer.face.io import load_face
 
     p = tmp_path / ("r" + suffix)
     p.write_bytes(data)
@@ -156,7 +156,7 @@ def test_random_bytes_as_a_mesh_say_so(tmp_path, suffix, data, message):
 @pytest.mark.parametrize("text", ["v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\n",  # a flat triangle
                                   "OFF\n3 0 0\n0 0 0\n1 0 0\n0 1 0\n"])
 def test_a_mesh_with_no_faces_says_so(tmp_path, text):
-    from fapplayer.face import load_face
+    from fapplayer.face.io import load_face
 
     p = tmp_path / ("m.off" if text.startswith("OFF") else "m.obj")
     p.write_text(text)
@@ -170,7 +170,7 @@ def test_a_mesh_with_no_faces_says_so(tmp_path, text):
 
 
 def test_a_bad_kd_line_names_the_mtl(tmp_path):
-    from fapplayer.face import load_face
+    from fapplayer.face.io import load_face
 
     (tmp_path / "k.mtl").write_text("newmtl m\nKd 0.5 x 0.5\n")
     (tmp_path / "k.obj").write_text("mtllib k.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl m\nf 1 2 3\n")

@@ -41,7 +41,7 @@ def test_demo_writes_the_video_and_the_readme_pictures(tmp_path):
     """What `make demo` runs: the demo video and the pictures the README shows."""
     import imageio.v3 as iio
 
-    from fapplayer.demostreams import demo_stream
+    from fapplayer.stream.demo import demo_stream
 
     from fapplayer import speech
 

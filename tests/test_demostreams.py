@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fapplayer.demostreams import STREAMS, demo_stream, expression_stream, viseme_stream, write_demo_streams
+from fapplayer.stream.demo import STREAMS, demo_stream, expression_stream, viseme_stream, write_demo_streams
 from fapplayer.stream import read_fap
 
 STREAM_DIR = Path(__file__).resolve().parents[1] / "streams"
@@ -51,7 +51,7 @@ def test_demo_stream_combines_visemes_expressions_and_low_level():
 def test_committed_stream_equals_what_the_code_writes(tmp_path, name):
     write_demo_streams(tmp_path)
     committed = STREAM_DIR / name
-    assert committed.exists(), f"run `python -m fapplayer.demostreams` to write {committed}"
+    assert committed.exists(), f"run `python -m fapplayer.stream.demo` to write {committed}"
     assert committed.read_bytes() == (tmp_path / name).read_bytes()
     back = read_fap(committed)
     made = STREAMS[name]()

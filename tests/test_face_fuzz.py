@@ -12,10 +12,10 @@ from conftest import SHARED
 from test_stream_fuzz import mutate_bytes, mutate_tokens
 
 from fapplayer.errors import FaceFormatError, FapplayerError
-from fapplayer.face import load_face
-from fapplayer.face.fdpjson import read_fdp_json
-from fapplayer.face.obj import read_obj
-from fapplayer.face.vrml import read_vrml
+from fapplayer.face.io import load_face
+from fapplayer.face.io.fdpjson import read_fdp_json
+from fapplayer.face.io.obj import read_obj
+from fapplayer.face.io.vrml import read_vrml
 
 # A small scene with every construct the reader takes: transforms, DEF/USE, materials,
 # texture coordinates with their own index, normals, polygons, scene furniture.
@@ -65,7 +65,7 @@ def _small_face():
 
 @pytest.fixture(scope="module")
 def originals(tmp_path_factory):
-    from fapplayer.face import write_face
+    from fapplayer.face.io import write_face
 
     folder = tmp_path_factory.mktemp("fuzz-originals")
     mesh, fdp = write_face(_small_face(), folder / "face.obj")

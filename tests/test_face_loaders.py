@@ -8,7 +8,8 @@ import pytest
 from PIL import Image
 
 from fapplayer.errors import FaceFormatError
-from fapplayer.face import FaceModel, FacePart, load_face, read_mesh, write_face
+from fapplayer.face import FaceModel, FacePart
+from fapplayer.face.io import load_face, read_mesh, write_face
 from fapplayer.face.roles import guess_role
 from fapplayer.mpeg4 import Fapu
 

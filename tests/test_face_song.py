@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from conftest import shared_path
 
-from fapplayer.face import load_face
+from fapplayer.face.io import load_face
 
 MANIFEST = {  # part: (vertices, triangles), from ../shared/faces/song/MANIFEST.md
     "song_head": (2916, 5708), "song_eyeblow_upper": (110, 160), "song_eyeblow_lower": (90, 128),

@@ -8,8 +8,8 @@ import pytest
 from scipy.spatial import Delaunay
 
 from fapplayer.errors import FaceFormatError
-from fapplayer.face import load_face
-from fapplayer.face.fdpjson import write_fdp_json
+from fapplayer.face.io import load_face
+from fapplayer.face.io.fdpjson import write_fdp_json
 
 # A small face: the points that measure every FAPU plus a few more (x left, y up, z forward).
 POINTS = {

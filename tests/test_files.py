@@ -41,7 +41,8 @@ def test_partial_names_differ_within_one_process(tmp_path):
 
 def test_fit_outputs_and_fdp_json_get_the_umask_mode(tmp_path):
     """`write_face` (behind `fapplayer fit`) used to leave its files at mkstemp's 0600."""
-    from fapplayer.face import FaceModel, FacePart, write_face
+    from fapplayer.face import FaceModel, FacePart
+    from fapplayer.face.io import write_face
 
     part = FacePart("skin", "skin", np.eye(3), np.array([[0, 1, 2]]))
     face = FaceModel("tri", {"skin": part}, {}, fapu=None)

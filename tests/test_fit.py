@@ -110,8 +110,8 @@ def test_a_targets_file_that_is_not_text_is_a_format_error(tmp_path):
 
 @pytest.fixture(scope="module")
 def generic():
-    from fapplayer.face import builtin_head
-    return builtin_head()
+    from fapplayer.heads import default_face
+    return default_face()
 
 
 def _warp(face):
@@ -155,7 +155,7 @@ def test_the_generic_head_fitted_to_itself_is_unchanged(generic):
 def test_song_fits_with_its_shared_vertices_and_many_parts():
     from conftest import shared_path
 
-    from fapplayer.face import load_face
+    from fapplayer.face.io import load_face
 
     song = load_face(shared_path("faces", "song", "song.WRL"), shared_path("faces", "song", "song.fdp"))
     assert song.feature_points["2.4"].vertex == song.feature_points["8.3"].vertex  # one control for both

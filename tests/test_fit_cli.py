@@ -10,7 +10,7 @@ from test_fit import synthetic_head
 from test_fit_photos import landmarks  # the same synthetic person
 
 from fapplayer.cli import main
-from fapplayer.face import load_face, write_face
+from fapplayer.face.io import load_face, write_face
 
 
 @pytest.fixture(scope="module")
@@ -66,9 +66,9 @@ def test_fit_from_photos_textures_the_head(tmp_path, saved_head):
 
 
 def test_fit_the_built_in_head(tmp_path):
-    from fapplayer.face import builtin_head
+    from fapplayer.heads import default_face
 
-    generic = builtin_head()
+    generic = default_face()
     targets = {k: (fp.position * [1.05, 1.0, 1.0]).tolist() for k, fp in generic.feature_points.items()
                if k in ("2.1", "3.5", "3.6", "8.3", "8.4", "9.3", "10.1", "10.2", "11.1")}
     (tmp_path / "t.json").write_text(json.dumps({"feature_points": targets}))
@@ -95,7 +95,7 @@ def test_fit_errors_are_one_line(tmp_path, capsys, extra, message):
 def test_targets_all_at_one_point_are_one_error_naming_the_file(tmp_path, capsys):
     from conftest import cli_error
 
-    from fapplayer.face import default_face
+    from fapplayer.heads import default_face
 
     # Nothing to align to (no size, no orientation): once an SVD that did not converge, exit 3.
     targets = tmp_path / "t.json"

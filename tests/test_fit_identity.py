@@ -10,13 +10,13 @@ from fapplayer.face.fit import fit_face, fit_identity
 
 @pytest.fixture(scope="module")
 def head():
-    from fapplayer.face import builtin_head
-    return builtin_head()
+    from fapplayer.heads import default_face
+    return default_face()
 
 
 @pytest.fixture(scope="module")
 def modes():
-    from fapplayer.face.ict import ict_identity_modes
+    from fapplayer.heads.ict.identity import ict_identity_modes
     return ict_identity_modes()
 
 

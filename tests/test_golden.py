@@ -60,14 +60,14 @@ def render_poses(face, poses: dict) -> dict[str, np.ndarray]:
 
 @pytest.fixture(scope="module")
 def builtin_images():
-    from fapplayer.face import builtin_head
+    from fapplayer.heads import default_face
 
-    return render_poses(builtin_head(), BUILTIN_POSES)
+    return render_poses(default_face(), BUILTIN_POSES)
 
 
 @pytest.fixture(scope="module")
 def song_images():
-    from fapplayer.face import load_face
+    from fapplayer.face.io import load_face
 
     song = shared_path("faces", "song")
     return render_poses(load_face(song / "song.WRL", song / "song.fdp"), SONG_POSES)
@@ -98,8 +98,8 @@ def test_tolerance_catches_a_pose_that_did_not_change(faces):
 
 
 FACE_CODE = {
-    "ict_neutral": "from fapplayer.face import builtin_head as make\nargs = ()",
-    "song_neutral": "from fapplayer.face import load_face as make\nargs = ({!r}, {!r})",
+    "ict_neutral": "from fapplayer.heads import default_face as make\nargs = ()",
+    "song_neutral": "from fapplayer.face.io import load_face as make\nargs = ({!r}, {!r})",
 }
 
 
@@ -132,7 +132,7 @@ def test_tolerance_catches_a_broken_face():
     # Two ways a face breaks: textures upside down (the VRML/PIL trap), a few vertices flung out.
     from PIL import Image
 
-    from fapplayer.face import load_face
+    from fapplayer.face.io import load_face
     from fapplayer.render import Renderer
 
     golden = GOLDEN / "song_neutral.png"

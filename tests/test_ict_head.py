@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fapplayer.face import ict
+from fapplayer.heads import ict
 from fapplayer.mpeg4 import FEATURE_POINTS
 
 MIRROR = np.array([-1.0, 1.0, 1.0])
@@ -197,7 +197,7 @@ def test_every_texel_of_the_painted_skin_lies_on_its_triangle():
     """The albedo is a function of each texel's 3D point: edge texels (whose centres lie just
     outside their triangle) once got weights summing to more than 1, and points off the surface
     (specks of lip colour on the skin)."""
-    from fapplayer.face.ict_look import texel_points
+    from fapplayer.heads.ict.look import texel_points
 
     vertices = np.array([[10.0, 5.0, 8.0], [14.0, 5.5, 8.5], [11.0, 9.0, 7.0], [15.0, 9.5, 7.5]])
     faces = np.array([[0, 1, 2], [1, 3, 2]])

@@ -17,7 +17,7 @@ def obj():
 
 @pytest.fixture(scope="module")
 def loaded(obj):
-    from fapplayer.face import load_face
+    from fapplayer.face.io import load_face
     return load_face(obj)
 
 
@@ -27,9 +27,9 @@ def fdp_for(obj_face, tmp_path):
     The OBJ has no groups, so each material's part numbers the file's vertices it uses in file
     order: ICT number n is vertex searchsorted(used, n) of its part.
     """
-    from fapplayer.face import builtin_head
-    from fapplayer.face.ict import ict_number
-    from fapplayer.face.obj import read_obj
+    from fapplayer.heads import default_face
+    from fapplayer.heads.ict.mesh import ict_number
+    from fapplayer.face.io.obj import read_obj
 
     mesh = read_obj(obj_face)
     mesh_v = np.concatenate([p.vertices for p in mesh.parts.values()])
@@ -37,7 +37,7 @@ def fdp_for(obj_face, tmp_path):
     index = np.concatenate([np.arange(len(p.vertices)) for p in mesh.parts.values()])
     from scipy.spatial import cKDTree
     tree = cKDTree(mesh_v)
-    head = builtin_head()
+    head = default_face()
     points = {}
     for fid, fp in head.feature_points.items():
         if fp.part is None:
@@ -66,7 +66,7 @@ def test_parts_by_material_and_roles_from_their_names(loaded):
 
 def test_a_loaded_production_head_animates_without_hand_surgery(obj, tmp_path):
     from fapplayer.animate import Animator
-    from fapplayer.face import load_face
+    from fapplayer.face.io import load_face
 
     face = load_face(obj, fdp_for(obj, tmp_path))
     anim = Animator(face)
@@ -81,7 +81,7 @@ def test_a_loaded_production_head_animates_without_hand_surgery(obj, tmp_path):
     # Teeth: the lower row rides with the jaw, the upper row stays, neither stretches.
     teeth = face.parts["M_Teeth"]
     moved = pose.parts["M_Teeth"] - teeth.vertices
-    from fapplayer.face.ict import ICT_PIECES
+    from fapplayer.heads.ict.mesh import ICT_PIECES
     n_upper = ICT_PIECES["upper_teeth"][1] - ICT_PIECES["upper_teeth"][0]  # the part numbers ICT's in order
     upper = np.arange(len(teeth.vertices)) < n_upper
     lower = ~upper
@@ -104,7 +104,7 @@ def test_a_loaded_production_head_animates_without_hand_surgery(obj, tmp_path):
 
 def test_roles_overridden_in_the_fdp(obj, tmp_path):
     from fapplayer.animate import Animator
-    from fapplayer.face import load_face
+    from fapplayer.face.io import load_face
 
     fdp = json.loads(fdp_for(obj, tmp_path).read_text())
     fdp["roles"] = {"M_Teeth": "teeth", "M_GumsTongue": "lower_teeth"}
@@ -122,14 +122,15 @@ def test_roles_overridden_in_the_fdp(obj, tmp_path):
 
 def test_lids_without_a_mesh_border_get_their_controls_at_the_visible_margin():
     from fapplayer.animate import Animator
-    from fapplayer.face import FacePart, builtin_head
+    from fapplayer.face import FacePart
+    from fapplayer.heads import default_face
 
     # The ICT head with its eye sockets merged into the skin (no border at the lids) and no
     # margin regions of its own: the rig must find the margins itself.
-    head = builtin_head()
+    head = default_face()
     skin = head.parts["skin"]
     vertices, faces = [skin.vertices], [skin.faces]
-    from fapplayer.face.ict import ict_number
+    from fapplayer.heads.ict.mesh import ict_number
     count = len(skin.vertices)
     for name in ("l_eye_socket", "r_eye_socket"):
         sock = head.parts.pop(name)
@@ -152,9 +153,9 @@ def test_lids_without_a_mesh_border_get_their_controls_at_the_visible_margin():
 
 def test_lids_the_rig_cannot_find_give_one_warning():
     from fapplayer.animate import Animator
-    from fapplayer.face import builtin_head
+    from fapplayer.heads import default_face
 
-    head = builtin_head()
+    head = default_face()
     skin = head.parts["skin"]
     # Lid regions of two vertices only: no margin can be found from them, nor a border.
     for name in list(skin.regions):

@@ -268,7 +268,8 @@ def test_every_disagreement_has_a_chosen_reading():
 
 def test_one_definition_of_the_fap_count_and_full_weight():
     """N_FAPS and FULL are the standard's own numbers, and the streams and profiles use them."""
-    from fapplayer import mpeg4, stream
+    from fapplayer import mpeg4
+    from fapplayer.stream import model as stream
     from fapplayer.mpeg4.profiles import EXPRESSION_TABLE
 
     assert mpeg4.N_FAPS == 68 == len(mpeg4.FAPS) == EXPRESSION_TABLE.shape[1]

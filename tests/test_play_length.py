@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from conftest import cli_error
 
-from fapplayer.player import hold_counts
+from fapplayer.stream.timing import hold_counts
 from fapplayer.stream import parse_fap
 
 STREAM = str(Path(__file__).resolve().parents[1] / "streams" / "expressions.fap")
@@ -47,7 +47,7 @@ def test_the_timeline_starts_at_the_first_frame_so_info_and_play_agree(first, ca
 
 
 def test_a_video_far_longer_than_its_stream_is_refused_unless_allowed(tmp_path, capsys):
-    from fapplayer.player import check_length, length_limit
+    from fapplayer.stream.timing import check_length, length_limit
 
     s = tmp_path / "gap.fap"
     s.write_text(_stream_text(list(range(42)) + [2 ** 40]))

@@ -5,8 +5,8 @@ from __future__ import annotations
 import pytest
 
 from fapplayer.errors import FaceFormatError
-from fapplayer.face import load_face
-from fapplayer.face.fdpjson import read_fdp_json
+from fapplayer.face.io import load_face
+from fapplayer.face.io.fdpjson import read_fdp_json
 from fapplayer.face.fit import read_targets
 
 TRIANGLE = "Shape { geometry IndexedFaceSet { coord Coordinate { point [0 0 0, 1 0 0, 0 1 0] } coordIndex [0 1 2 -1] } }"

@@ -90,7 +90,7 @@ def test_argument_parsing():
 def song():
     from conftest import shared_path
 
-    from fapplayer.face import load_face
+    from fapplayer.face.io import load_face
 
     d = shared_path("faces", "song")
     return load_face(d / "song.WRL", d / "song.fdp")

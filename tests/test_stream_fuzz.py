@@ -10,7 +10,8 @@ import pytest
 from conftest import SHARED
 
 from fapplayer import FapFormatError
-from fapplayer.stream import N_FAPS, FapStream, parse_fap
+from fapplayer.mpeg4 import N_FAPS
+from fapplayer.stream import FapStream, parse_fap
 
 OWN = Path(__file__).resolve().parents[1] / "streams"
 TOKENS = ["", "0", "1", "-", "--1", "1-2", "x", "1e999", "-1e-999", "nan", "inf", "1.5", "-0", "+3",

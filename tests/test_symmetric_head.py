@@ -4,8 +4,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fapplayer.face import symmetric as B
-from fapplayer.face import symmetric_shape as S
+from fapplayer.heads.symmetric import head as B
+from fapplayer.heads.symmetric import shape as S
 from fapplayer.face.model import ROLES, FaceModel
 from fapplayer.mpeg4 import FEATURE_POINTS, measure_fapu
 
@@ -295,7 +295,7 @@ def test_skin_texture_paints_lips_and_brows(face):
 
 
 def test_mouth_slit_rows_pair_up_along_the_whole_contact_line():
-    from fapplayer.face.symmetric_skin import MOUTH_HALF_GAP, build_skin
+    from fapplayer.heads.symmetric.skin import MOUTH_HALF_GAP, build_skin
 
     g = build_skin()
     v = g.vertices
@@ -316,7 +316,7 @@ def test_mouth_slit_rows_pair_up_along_the_whole_contact_line():
 
 
 def test_lips_have_inner_surfaces_behind_the_slit(face):
-    from fapplayer.face.symmetric_skin import build_skin
+    from fapplayer.heads.symmetric.skin import build_skin
 
     g = build_skin()
     v = g.vertices

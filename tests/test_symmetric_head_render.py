@@ -8,7 +8,7 @@ from fapplayer.errors import BackendError
 
 
 def test_front_render_is_a_symmetric_face():
-    from fapplayer.face.symmetric import symmetric_head
+    from fapplayer.heads.symmetric.head import symmetric_head
     from fapplayer.render import Renderer
 
     background = (0, 0, 0)

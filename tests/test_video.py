@@ -67,7 +67,7 @@ def test_output_kind():
 
 
 def test_hold_counts_keep_time_when_frame_numbers_skip():
-    from fapplayer.player import hold_counts
+    from fapplayer.stream.timing import hold_counts
 
     # Frames 0, 1, 5, 6 at 25 fps: frame 1 is held until frame 5 comes.
     assert hold_counts(np.array([0, 1, 5, 6]) / 25, 25).tolist() == [1, 4, 1, 1]

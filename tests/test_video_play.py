@@ -14,7 +14,7 @@ SIZE = (160, 120)
 
 @pytest.fixture(scope="module")
 def song():
-    from fapplayer.face import load_face
+    from fapplayer.face.io import load_face
 
     d = shared_path("faces", "song")
     return load_face(d / "song.WRL", d / "song.fdp")
@@ -156,7 +156,7 @@ def test_playing_a_face_without_feature_points_is_one_error_line(tmp_path, capsy
 
 
 def test_play_with_a_kept_renderer_reports_this_streams_share_and_refuses_one_drawing_otherwise(tmp_path):
-    from fapplayer.face import default_face
+    from fapplayer.heads import default_face
     from fapplayer.render import Renderer
 
     face = default_face()

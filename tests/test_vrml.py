@@ -6,8 +6,8 @@ import pytest
 from PIL import Image
 
 from fapplayer.errors import FaceFormatError
-from fapplayer.face import load_face
-from fapplayer.face.vrml import read_vrml
+from fapplayer.face.io import load_face
+from fapplayer.face.io.vrml import read_vrml
 
 QUAD = """#VRML V2.0 utf8
 # a comment

@@ -1,4 +1,4 @@
-"""Build the packaged ICT-FaceKit head (src/fapplayer/face/data/ict_head.npz) from its OBJ.
+"""Build the packaged ICT-FaceKit head (src/fapplayer/heads/ict/data/ict_head.npz) from its OBJ.
 
     python tools/make_ict_head.py [../shared/faces/ict]
 
@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 HERE = Path(__file__).resolve().parent
-DATA = HERE.parent / "src" / "fapplayer" / "face" / "data"
+DATA = HERE.parent / "src" / "fapplayer" / "heads" / "ict" / "data"
 sys.path.insert(0, str(HERE.parent / "src"))
 
 from fapplayer.files import atomic_path  # noqa: E402

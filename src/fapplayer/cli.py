@@ -38,7 +38,8 @@ def check_face_args(mesh: str | None, fdp: str | None) -> None:
 
 def face_from_args(mesh: str | None, fdp: str | None):
     """The face of --face MESH (+ --fdp FDP), or the default head."""
-    from .face import default_face, load_face
+    from .heads import default_face
+    from .face.io import load_face
 
     check_face_args(mesh, fdp)
     return default_face() if mesh is None else load_face(mesh, fdp)
@@ -46,7 +47,7 @@ def face_from_args(mesh: str | None, fdp: str | None):
 
 def face_inputs(mesh: str | None, fdp: str | None) -> dict[str, str | None]:
     """The files --face MESH (+ --fdp FDP, or the FDP found beside the mesh) reads, for check_outputs."""
-    from .face.load import fdp_beside
+    from .face.io.load import fdp_beside
 
     beside = fdp_beside(mesh) if mesh is not None and fdp is None else None
     return {"--face": mesh, "--fdp": fdp if fdp is not None else beside}
@@ -243,9 +244,11 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 
 def _cmd_fit(args: argparse.Namespace) -> int:
     """fapplayer fit TARGETS -o OUT."""
-    from .face import default_face, fit_face, load_face, write_face
+    from .heads import default_face
+    from .face.fit import fit_face
+    from .face.io import load_face, write_face
     from .face import photos
-    from .face.export import face_files
+    from .face.io.export import face_files
     from .face.fit import read_targets
     from .files import check_outputs
 
@@ -272,7 +275,7 @@ def _cmd_fit(args: argparse.Namespace) -> int:
     # The built-in head has identity modes: the fit finds the person's shape before DFFD.
     modes = None
     if not args.face and not args.no_identity:
-        from .face.ict import ict_identity_modes
+        from .heads.ict.identity import ict_identity_modes
         modes = ict_identity_modes()
     try:
         fitted = fit_face(face, targets, modes=modes)
@@ -385,7 +388,7 @@ def _say_demo(out, backend: str | None, quiet: bool) -> None:
     from pathlib import Path
 
     from . import speech
-    from .face import default_face
+    from .heads import default_face
     from .mpeg4 import VISEMES
     from .output.sheet import SheetCell, render_mouth_sheet
     from .player import play
@@ -419,7 +422,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
     import numpy as np
 
-    from .demostreams import demo_stream
+    from .stream.demo import demo_stream
     from .output.sheet import StreamFrames, expression_cells, render_sheet
     from .files import check_outputs
     from .player import play
@@ -456,7 +459,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
                               backend=args.backend)
     print(f"wrote {picture}")
     # The README's first pictures: the built-in head at rest, from the front and three-quarter.
-    from .face import default_face
+    from .heads import default_face
     from .images import save_png
     from .render import Renderer
 

@@ -18,15 +18,15 @@ from pathlib import Path
 import numpy as np
 
 from .cores import run_on_helper_core
-from .errors import FapplayerError
 from .files import check_outputs
 from .output.progress import Progress
 from .output.video import open_writer
-from .face import default_face
-from .options import DEFAULT_BACKGROUND, check_fps
+from .heads import default_face
+from .options import DEFAULT_BACKGROUND
 from .render import Renderer
 from .stopping import raise_if_stopped
 from .stream import as_stream
+from .stream.timing import check_length, frame_plan
 
 
 
@@ -109,15 +109,6 @@ class PosesAhead:
         """Stop the thread (also when the consumer gave up early)."""
         self._stop.set()
         self._thread.join()
-
-
-def frame_plan(stream, fps: float | None = None) -> tuple[float, np.ndarray]:
-    """The output frame rate (`fps`, else the stream's) and the output frames each stream frame is shown for."""
-    stream_fps = check_fps(stream.fps, "the stream's frame rate", getattr(stream, "source", None))
-    out_fps = check_fps(fps, "--fps") if fps is not None else stream_fps
-    if stream.n_frames == 0:
-        raise FapplayerError("the stream has no frames", getattr(stream, "source", None))
-    return out_fps, hold_counts(stream.frame_times(), out_fps, 1.0 / float(stream.fps))
 
 
 def play(
@@ -213,44 +204,3 @@ def renderer_counts(renderer) -> dict[str, float]:
     return dict(frames_rendered=renderer.frames_rendered, frames_drawn=renderer.frames_drawn,
                 update_seconds=renderer.update_seconds, upload_seconds=renderer.upload_seconds,
                 render_seconds=renderer.render_seconds, readback_seconds=renderer.readback_seconds)
-
-
-LIMIT_FACTOR = 10.0  # the video may last this many times the stream's frames played back to back...
-LIMIT_FLOOR = 60.0  # ...and at least this many seconds
-
-
-def length_limit(stream) -> float:
-    """The longest video (seconds) a stream plays to unless told otherwise: 10 times its frames'
-    own length (frame count / fps), and at least a minute."""
-    return max(LIMIT_FLOOR, LIMIT_FACTOR * stream.n_frames / float(stream.fps))
-
-
-def check_length(stream, seconds: float, max_seconds: float | None = None) -> None:
-    """Refuse a video of `seconds` beyond `max_seconds` (default `length_limit(stream)`)."""
-    limit = length_limit(stream) if max_seconds is None else float(max_seconds)
-    if not limit > 0:
-        raise FapplayerError(f"--max-seconds must be a positive number of seconds, found {max_seconds!r}")
-    if not seconds <= limit:
-        first, last = int(stream.frame_numbers[0]), int(stream.frame_numbers[-1])
-        raise FapplayerError(
-            f"the video would last {seconds:.6g} s ({stream.n_frames} frames numbered {first}..{last} at "
-            f"{float(stream.fps):g} fps), beyond the limit of {limit:g} s; allow it with --max-seconds",
-            getattr(stream, "source", None))
-
-
-def hold_counts(frame_times: np.ndarray, fps: float, frame_duration: float | None = None) -> np.ndarray:
-    """Output frames each stream frame is shown for, at `fps`, so skipped numbers keep their time.
-
-    Frame i covers [t_i, t_{i+1}) (the first from 0, the last for `frame_duration`, default one
-    output frame); an output frame k at time k/fps shows the latest stream frame that has begun.
-    0 means never shown.
-    """
-    t = np.asarray(frame_times, float)
-    if len(t) == 0:
-        return np.zeros(0, dtype=np.int64)
-    starts = np.round(t * fps).astype(np.int64)
-    starts[0] = 0
-    starts = np.maximum.accumulate(starts)
-    last_end = np.round((t[-1] + (frame_duration if frame_duration else 1.0 / fps)) * fps).astype(np.int64)
-    ends = np.append(starts[1:], max(int(last_end), int(starts[-1]) + 1))
-    return ends - starts

@@ -67,7 +67,7 @@ def _outdir_lock(outdir: Path):
 
 def _plan(item: BatchItem, status: ItemStatus, previous: dict, force: bool) -> int | None:
     """Read the item's stream: its expected output frames, or None when it fails (status set) or is complete."""
-    from ..player import frame_plan
+    from ..stream.timing import frame_plan
     from ..stream import read_fap
 
     try:

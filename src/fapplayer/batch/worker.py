@@ -74,7 +74,8 @@ def prepare_process(threads: int | None) -> None:
 def _animator(face: Path | None, fdp: Path | None):
     """The kept Animator of a face, built (face loaded, DFFD matrices made or read) on first use."""
     from ..animate import Animator
-    from ..face import default_face, load_face
+    from ..heads import default_face
+    from ..face.io import load_face
 
     key = (None if face is None else os.path.realpath(face), None if fdp is None else os.path.realpath(fdp))
     animator = _animators.get(key)

@@ -1,33 +1,25 @@
-"""Faces: the model, its loaders, the built-in head (ICT-FaceKit's), the symmetric test head and
-personalisation."""
-from .load import load_face, read_fdp, read_mesh
+"""The face model: named parts with roles, MPEG-4 feature points and FAPU, in the standard's frame.
+
+The formats are in `face.io` (`load_face`), the built-in heads in `fapplayer.heads`
+(`default_face`), personalisation in `fapplayer.fit`.
+"""
 from .model import ROLES, FaceModel, FacePart, FeaturePoint, RenderArrays
 
-__all__ = [
-    "ROLES", "FaceModel", "FacePart", "FeaturePoint", "RenderArrays", "builtin_head", "default_face", "fit_face",
-    "load_face", "read_fdp", "read_mesh", "symmetric_head", "write_face",
-]
+__all__ = ["ROLES", "FaceModel", "FacePart", "FeaturePoint", "RenderArrays"]
 
-
-def default_face() -> FaceModel:
-    """The face `play`, `sheet`, `fit` and `demo` use when none is given: the ICT head."""
-    from .ict import ict_head
-    return ict_head()
+#: Names that lived here before 0.2.0 -> where they are now. Kept for scripts written against
+#: 0.1 (ICT's fidelity tool among them); removed in 0.3.0.
+MOVED = {"builtin_head": ("fapplayer.heads", "default_face"), "default_face": ("fapplayer.heads", "default_face"),
+         "symmetric_head": ("fapplayer.heads.symmetric", "symmetric_head"),
+         "load_face": ("fapplayer.face.io", "load_face"), "read_fdp": ("fapplayer.face.io", "read_fdp"),
+         "read_mesh": ("fapplayer.face.io", "read_mesh"), "write_face": ("fapplayer.face.io", "write_face"),
+         "fit_face": ("fapplayer.face.fit", "fit_face")}
 
 
 def __getattr__(name: str):
-    # The built-in head and the fitting pull in geometry generation and the DFFD engine: import
-    # them on first use so that loading a face stays light.
-    if name == "builtin_head":  # the default head: ICT-FaceKit's (ict.py)
-        from .ict import ict_head
-        return ict_head
-    if name == "symmetric_head":
-        from .symmetric import symmetric_head
-        return symmetric_head
-    if name == "fit_face":
-        from .fit import fit_face
-        return fit_face
-    if name == "write_face":
-        from .export import write_face
-        return write_face
+    if name in MOVED:
+        from importlib import import_module
+
+        module, attribute = MOVED[name]
+        return getattr(import_module(module), attribute)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import FaceFormatError, MissingFeaturePointsError
-from .fdpjson import MAX_COORDINATE, coordinates, read_point_json
+from .io.fdpjson import MAX_COORDINATE, coordinates, read_point_json
 from .model import FaceModel
 
 

@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import FaceFormatError, MissingFeaturePointsError
-from .fdpjson import read_point_json
+from .io.fdpjson import read_point_json
 from .fit import similarity
 from .model import FaceModel, FacePart
 

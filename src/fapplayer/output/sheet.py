@@ -13,7 +13,7 @@ from PIL import Image, ImageDraw, ImageFont
 
 from ..animate import Animator
 from ..errors import FapplayerError
-from ..face import default_face
+from ..heads import default_face
 from ..mpeg4 import EXPRESSIONS, FULL, N_FAPS, VISEMES, fap_info
 from ..options import DEFAULT_BACKGROUND
 from ..render import Renderer

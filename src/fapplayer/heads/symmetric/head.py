@@ -44,12 +44,12 @@ from functools import cache
 
 import numpy as np
 
-from ..mpeg4 import FEATURE_POINTS
-from . import symmetric_organs as O
-from . import symmetric_shape as S
-from .symmetric_skin import SkinGrid, build_skin, cast_toward
-from .symmetric_texture import skin_texture
-from .model import FaceModel, FacePart, FeaturePoint, resolve_fapu
+from ...mpeg4 import FEATURE_POINTS
+from . import organs as O
+from . import shape as S
+from .skin import SkinGrid, build_skin, cast_toward
+from .texture import skin_texture
+from ...face.model import FaceModel, FacePart, FeaturePoint, resolve_fapu
 
 LEFT_EYE_CENTER = S.EYE_CENTER.copy()
 HEAD_PIVOT = np.array([0.0, -38.0, -18.0])  # 7.1: top of the spine, behind the ear line

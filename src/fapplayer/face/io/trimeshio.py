@@ -11,9 +11,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import FaceFormatError
+from ...errors import FaceFormatError
 from .meshfile import MeshFile, rgb_or_rgba
-from .model import FacePart
+from ..model import FacePart
 
 
 def _image_of(material):

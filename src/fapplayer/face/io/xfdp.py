@@ -13,7 +13,7 @@ from xml.parsers import expat
 
 import numpy as np
 
-from ..errors import FaceFormatError
+from ...errors import FaceFormatError
 from .fdp import FdpEntry, FdpSpec, fapu_from_distances
 
 

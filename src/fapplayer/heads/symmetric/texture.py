@@ -11,8 +11,8 @@ from __future__ import annotations
 import numpy as np
 from PIL import Image
 
-from . import symmetric_shape as S
-from .symmetric_skin import SkinGrid
+from . import shape as S
+from .skin import SkinGrid
 
 SUPERSAMPLE = 4
 SKIN_RGB = np.array([0.87, 0.68, 0.57])

@@ -75,8 +75,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..mpeg4 import FEATURE_POINTS
-from .model import FaceModel, FeaturePoint, resolve_fapu
+from ...face.model import FaceModel, FeaturePoint, resolve_fapu
+from ...mpeg4 import FEATURE_POINTS
+from .mesh import ICT_PIECES, eye_axis
 
 FRONT_RADIUS = 0.2
 MARGIN_REACH = 0.9
@@ -189,7 +190,7 @@ def _mirror(p) -> np.ndarray:
 
 
 def attach_rig(face: FaceModel, mesh, numbers: dict[str, np.ndarray]) -> None:
-    """Set `face`'s feature points, regions and FAPU (the parts are made by ict._build)."""
+    """Set `face`'s feature points, regions and FAPU (the parts are made by build.py)."""
     parts = face.parts
     skin_part = parts["skin"]
     sk = _Skin(skin_part.vertices, skin_part.faces)
@@ -256,7 +257,6 @@ def attach_rig(face: FaceModel, mesh, numbers: dict[str, np.ndarray]) -> None:
         eye_regions[f"{side}_upper_lid_margin"] = m_up
         eye_regions[f"{side}_lower_lid_margin"] = m_lo
         pupil = parts[f"{side}_pupil"]
-        from .ict import ICT_PIECES, eye_axis
         s0, s1 = ICT_PIECES[f"{side}_sclera"][:2]
         centre, _, axis = eye_axis(mesh.vertices[s0:s1])
         rel = pupil.vertices - centre
@@ -409,7 +409,7 @@ def lip_regions(face: FaceModel, sk: _Skin, up_chain, lo_chain, numbers, local) 
     # Deep in the mouth the socket is far from every feature point: its floor rides with the
     # jaw (followers of 2.1, which only the jaw moves), its roof and cheeks with the skull
     # (followers of 9.12, which no FAP moves and no lower-lip or jaw vertex may follow).
-    from ..geometry import farthest_points
+    from ...geometry import farthest_points
     for fid, deep in (("2.1", (dl < du) & (dl >= SOCKET_LIP_DEPTH)), ("9.12", (du <= dl) & (du >= SOCKET_LIP_DEPTH))):
         idx = np.flatnonzero(deep)
         pick = idx[farthest_points(sock.vertices[idx], SOCKET_FOLLOWERS, np.zeros((0, 3)), 0.3)]

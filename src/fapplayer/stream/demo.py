@@ -1,6 +1,6 @@
 """Demonstration streams that exercise the high-level FAPs (no public .fap file uses them).
 
-`python -m fapplayer.demostreams [DIR]` writes streams/expressions.fap, streams/visemes.fap and
+`python -m fapplayer.stream.demo [DIR]` writes streams/expressions.fap, streams/visemes.fap and
 streams/demo_face.fap (the one `make demo` plays).
 """
 from __future__ import annotations
@@ -11,8 +11,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .mpeg4 import FULL, N_FAPS
-from .stream import FapStream, write_fap
+from ..mpeg4 import FULL, N_FAPS
+from .model import FapStream
+from .writer import write_fap
 
 
 def _ramp(n: int, start: float, stop: float) -> np.ndarray:

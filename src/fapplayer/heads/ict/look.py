@@ -26,7 +26,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .model import FaceModel
+from ...face.model import FaceModel
+from .mesh import ICT_PIECES, eye_axis
 
 ATLAS = (1024, 512)  # skin atlas: tile 0 (face) left, tile 1 (head and neck) right
 LASH_TEXTURE = (512, 384)  # the lash strips' uvs: six cards stacked in v, u along the lid
@@ -340,8 +341,6 @@ def _iris_texture(face: FaceModel, centres) -> None:
 
 def paint_parts(face: FaceModel, mesh, numbers, triangles) -> None:
     """Give the parts their textures (skin, lashes, irises)."""
-    from .ict import ICT_PIECES, eye_axis
-
     _skin_texture(face, mesh, numbers, triangles)
     _lash_texture(face, mesh, triangles)
     centres = {}

@@ -4,9 +4,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..errors import FaceFormatError
-from ..images import open_image
-from .model import FacePart
+from ...errors import FaceFormatError
+from ...images import open_image
+from ..model import FacePart
 
 
 @dataclass

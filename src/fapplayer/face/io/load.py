@@ -6,13 +6,13 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import FaceFormatError
-from ..mpeg4.fapu import Fapu
-from . import axes as _axes
+from ...errors import FaceFormatError
+from ...mpeg4.fapu import Fapu
+from .. import axes as _axes
 from .fdp import FdpSpec, attach, check_roles
 from .meshfile import MeshFile
-from .model import FaceModel, resolve_fapu
-from .roles import guess_role, is_mouth_cavity
+from ..model import FaceModel, resolve_fapu
+from ..roles import guess_role, is_mouth_cavity
 
 
 def _vrml(path: Path) -> MeshFile:

@@ -10,10 +10,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import FaceFormatError
-from ..mpeg4.fapu import Fapu
+from ...errors import FaceFormatError
+from ...mpeg4.fapu import Fapu
 from .meshfile import MeshFile
-from .model import ROLES, FeaturePoint
+from ..model import ROLES, FeaturePoint
 
 
 @dataclass
@@ -97,7 +97,7 @@ def attach(spec: FdpSpec, mesh: MeshFile, roles: dict[str, str]) -> dict[str, Fe
     eyelids on the eyelashes) has one feature point: the entry on the largest skin part, else
     the first; the other entries become its followers.
     """
-    from ..mpeg4 import FEATURE_POINTS
+    from ...mpeg4 import FEATURE_POINTS
 
     by_name: dict[str, list[tuple[FdpEntry, str | None, int | None]]] = {}
     for e in spec.entries:

@@ -7,10 +7,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import FaceFormatError
-from ..files import check_outputs, write_bytes
+from ...errors import FaceFormatError
+from ...files import check_outputs, write_bytes
 from .fdpjson import write_fdp_json
-from .model import FaceModel
+from ..model import FaceModel
 
 
 def split_for_file(face: FaceModel) -> FaceModel:

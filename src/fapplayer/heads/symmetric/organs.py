@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import symmetric_shape as S
+from . import shape as S
 
 
 def _sphere_rings(n_ring: int, alphas: np.ndarray):

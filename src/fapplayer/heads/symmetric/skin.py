@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import symmetric_shape as S
+from . import shape as S
 
 N_COLUMNS = 192
 N_ROWS = 124

@@ -21,11 +21,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import FaceFormatError
-from ..geometry import rotation
-from .axes import apply, mirrors
+from ...errors import FaceFormatError
+from ...geometry import rotation
+from ..axes import apply, mirrors
 from .meshfile import MeshFile, load_texture
-from .model import FacePart
+from ..model import FacePart
 
 _TOKEN = re.compile(
     r"""(?P<skip>(?:[\s,]+|\#[^\n\r]*)+)

@@ -1,4 +1,4 @@
-"""Reading and writing MPEG-4 `.fap` streams (the text form of FAP data).
+"""Reading MPEG-4 `.fap` streams (the text form of FAP data).
 
 A stream is a header `version name fps frames`, then per frame a mask line (one 0/1 flag per
 FAP) and a value line (frame number, then the values of the masked FAPs in FAP order; FAP 1
@@ -14,21 +14,19 @@ counted in bulk, and all numbers of all value lines go through numpy's C parser 
 from __future__ import annotations
 
 import re
-from collections.abc import Mapping
-from dataclasses import dataclass, field
 from itertools import repeat
 from os import PathLike
 
 import numpy as np
 
-from .errors import FapFormatError, read_input
-from .files import write_text
-from .mpeg4.faps import FAPS, N_FAPS
-from .mpeg4.highlevel import HIGHLEVEL_FIELDS, HIGHLEVEL_NAMES, SELECTION_DEFAULTS
-_VISEME_FIELDS = tuple(f.name for f in HIGHLEVEL_FIELDS[1])
-_EXPRESSION_FIELDS = tuple(f.name for f in HIGHLEVEL_FIELDS[2])
+from ..errors import FapFormatError, read_input
+from ..mpeg4.faps import FAPS, N_FAPS
+from ..mpeg4.highlevel import HIGHLEVEL_FIELDS, SELECTION_DEFAULTS
+from .model import EXPRESSION_FIELDS, VISEME_FIELDS, FapStream
+from .numbers import EXACT_INT, format_number, whole
+
 # Standard widths of FAP 1 and FAP 2 in a value line, and the one-token form Greta writes.
-_WIDTHS = {1: (len(_VISEME_FIELDS), 1), 2: (len(_EXPRESSION_FIELDS), 1)}
+_WIDTHS = {1: (len(VISEME_FIELDS), 1), 2: (len(EXPRESSION_FIELDS), 1)}
 _KNOWN_VERSIONS = ("2.0", "2.1", "2.2")
 
 # Low-level FAPs 3..68 (columns 2..67): the standard's value range and direction.
@@ -42,142 +40,6 @@ _CONTROL = bytes(range(0, 9)) + bytes(range(14, 32)) + b"\x7f"
 _TEXT_BYTES = bytes(b for b in range(256) if b not in _CONTROL)
 _COMMENT = re.compile(r"(?:^|(?<=\s))#.*")
 _HEADER = re.compile(r"\s*(\S+)\s+(?:(.*?)\s+)?(\S+)\s+(\S+)\s*")
-_EXACT_INT = 2 ** 53  # beyond this an int64 is no longer an exact float64
-
-
-@dataclass(eq=False)
-class FapStream:
-    """A decoded FAP stream: what each frame transmitted, in FAPU/AU units as written."""
-
-    version: str
-    name: str
-    fps: float
-    frame_numbers: np.ndarray  # (F,) int64
-    values: np.ndarray  # (F, 68) float64; column k-1 is FAP k; columns 0/1 are 0
-    mask: np.ndarray  # (F, 68) bool: what each frame transmitted
-    highlevel: dict[str, np.ndarray]  # the ten FAP 1 / FAP 2 sub-fields, each (F,) int64
-    warnings: list[str] = field(default_factory=list)
-    source: str | None = None
-
-    @property
-    def n_frames(self) -> int:
-        """Number of frames in the body."""
-        return int(self.frame_numbers.shape[0])
-
-    @property
-    def duration(self) -> float:
-        """Seconds from the start of the first frame to the end of the last one."""
-        if self.n_frames == 0:
-            return 0.0
-        return float(self.frame_numbers[-1] - self.frame_numbers[0] + 1) / self.fps
-
-    def frame_times(self) -> np.ndarray:
-        """Time of each frame in seconds from the first frame: (number - first number) / fps.
-
-        The timeline starts at the first frame, whatever its number (a stream numbered 100..142
-        lasts 43 frames, as `duration` and `fapplayer info` say), and skipped numbers keep their time.
-        """
-        if self.n_frames == 0:
-            return np.zeros(0)
-        return (self.frame_numbers - self.frame_numbers[0]) / self.fps
-
-    def held_values(self) -> np.ndarray:
-        """(F, 68) values a player animates: a FAP not sent keeps its last value, 0 before it is sent."""
-        return _hold(self.values, self.mask)
-
-    def held_highlevel(self) -> dict[str, np.ndarray]:
-        """The FAP 1 / FAP 2 sub-fields with the same holding rule as `held_values`."""
-        held = {}
-        for fap, names in ((1, _VISEME_FIELDS), (2, _EXPRESSION_FIELDS)):
-            sent = self.mask[:, fap - 1 : fap]
-            for name in names:
-                held[name] = _hold(self.highlevel[name][:, None], sent)[:, 0]
-        return held
-
-    def summary(self) -> dict:
-        """What `fapplayer info --json` prints: header, timing, FAPs used with min/max, high-level
-        use, warnings (plain JSON types only)."""
-        sent_any = self.mask.any(axis=0)
-        faps = []
-        for j in np.flatnonzero(sent_any[2:]) + 2:
-            sent = self.values[self.mask[:, j], j]
-            faps.append({"number": int(j + 1), "name": FAPS[j].name, "fapu": FAPS[j].fapu,
-                         "frames": int(sent.size), "min": _json_number(sent.min()),
-                         "max": _json_number(sent.max())})
-        highlevel = {}
-        for fap, key, names in ((1, "viseme", _VISEME_FIELDS), (2, "expression", _EXPRESSION_FIELDS)):
-            rows = self.mask[:, fap - 1]
-            if rows.any():
-                fields = {n: {"min": int(self.highlevel[n][rows].min()), "max": int(self.highlevel[n][rows].max())}
-                          for n in names}
-                selected = np.union1d(self.highlevel[names[0]][rows], self.highlevel[names[2 if fap == 2 else 1]][rows])
-                highlevel[key] = {"frames": int(rows.sum()), "selected": [int(v) for v in selected], "fields": fields}
-        first_last = [int(self.frame_numbers[0]), int(self.frame_numbers[-1])] if self.n_frames else []
-        return {
-            "source": self.source, "version": self.version, "name": self.name, "fps": self.fps,
-            "frames": self.n_frames, "frame_numbers": first_last, "duration_s": self.duration,
-            "faps_used": [int(k) + 1 for k in np.flatnonzero(sent_any)], "faps": faps,
-            "highlevel": highlevel, "warnings": list(self.warnings),
-        }
-
-    @classmethod
-    def from_values(cls, values, mask=None, fps: float = 25.0, name: str = "fapplayer",
-                    highlevel: Mapping[str, object] | None = None, frame_numbers=None) -> FapStream:
-        """A stream built in code. Without a mask every FAP 3..68 is sent in every frame, and FAP 1
-        / FAP 2 are sent when `highlevel` has any of their fields."""
-        values = np.array(values, dtype=float)
-        if values.ndim != 2 or values.shape[1] != N_FAPS:
-            raise ValueError(f"values must be (frames, {N_FAPS}), not {values.shape}")
-        n = values.shape[0]
-        given = dict(highlevel or {})
-        unknown = set(given) - set(HIGHLEVEL_NAMES)
-        if unknown:
-            raise ValueError(f"unknown high-level fields {sorted(unknown)}; known: {list(HIGHLEVEL_NAMES)}")
-        if mask is None:
-            mask = np.ones((n, N_FAPS), dtype=bool)
-            mask[:, 0] = any(k in given for k in _VISEME_FIELDS)
-            mask[:, 1] = any(k in given for k in _EXPRESSION_FIELDS)
-        mask = np.array(mask, dtype=bool)
-        if mask.shape != values.shape:
-            raise ValueError(f"mask must be {values.shape} like values, not {mask.shape}")
-        if np.any(values[:, :2] != 0):
-            raise ValueError("columns 0 and 1 (FAP 1, FAP 2) hold no values: give their fields in `highlevel`")
-        if not np.isfinite(values[mask]).all():
-            raise ValueError("values of sent FAPs must be finite")
-        values[~mask] = 0.0
-        fields = {}
-        for names, sent in ((_VISEME_FIELDS, mask[:, 0]), (_EXPRESSION_FIELDS, mask[:, 1])):
-            for key in names:
-                raw = np.broadcast_to(np.asarray(given.get(key, 0), dtype=float), (n,))
-                col, bad = _whole(raw)
-                if bad.any():
-                    raise ValueError(f"high-level field {key} must hold integers")
-                fields[key] = np.where(sent, col, 0)
-        if frame_numbers is None:
-            frame_numbers = np.arange(n, dtype=np.int64)
-        frame_numbers = np.asarray(frame_numbers, dtype=np.int64)
-        if frame_numbers.shape != (n,):
-            raise ValueError(f"frame_numbers must be ({n},), not {frame_numbers.shape}")
-        if (np.diff(frame_numbers) < 0).any():
-            raise ValueError("frame_numbers must not decrease (a stream's timeline runs forward)")
-        if not (np.isfinite(fps) and fps > 0):
-            raise ValueError(f"fps must be positive, not {fps}")
-        return cls(version="2.1", name=name, fps=float(fps), frame_numbers=frame_numbers,
-                   values=values, mask=mask, highlevel=fields)
-
-
-def _json_number(v: float) -> int | float:
-    return int(v) if float(v).is_integer() and abs(v) < _EXACT_INT else float(v)
-
-
-def _hold(values: np.ndarray, sent: np.ndarray) -> np.ndarray:
-    rows = np.arange(values.shape[0])[:, None]
-    last = np.maximum.accumulate(np.where(sent, rows, -1), axis=0)
-    held = np.take_along_axis(values, np.maximum(last, 0), axis=0)
-    return np.where(last >= 0, held, 0)
-
-
-# ---------------------------------------------------------------------------------------- reading
 
 
 def read_fap(path: str | PathLike, *, clamp: bool = False) -> FapStream:
@@ -361,7 +223,7 @@ class _Parser:
         frames = self._frame_numbers(flat[starts])
         head = np.zeros(n, dtype=np.int64)  # tokens before the low-level values: FAP 1 / FAP 2
         highlevel = {}
-        for fap, names in ((1, _VISEME_FIELDS), (2, _EXPRESSION_FIELDS)):
+        for fap, names in ((1, VISEME_FIELDS), (2, EXPRESSION_FIELDS)):
             highlevel.update(self._fields(flat, starts + 1 + head, widths[fap], names))
             head += widths[fap]
         keep = np.ones(flat.shape[0], dtype=bool)
@@ -413,7 +275,7 @@ class _Parser:
         # next number: the count check catches that. The integer one is six times faster (and
         # stops at the first non-integer); the float one rounds exactly as float() does.
         ints = _fromstring(raw, np.int64)
-        if ints is not None and ints.shape[0] == expected and (np.abs(ints) < _EXACT_INT).all():
+        if ints is not None and ints.shape[0] == expected and (np.abs(ints) < EXACT_INT).all():
             return ints.astype(np.float64)
         flat = _fromstring(raw, np.float64)
         if flat is None or flat.shape[0] != expected or not np.isfinite(flat).all():
@@ -432,10 +294,10 @@ class _Parser:
                     raise self.fail(f"expected a number, found {_show(token)}", int(self.value_lines[k]))
 
     def _frame_numbers(self, first: np.ndarray) -> np.ndarray:
-        frames, bad = _whole(first)
+        frames, bad = whole(first)
         if bad.any():
             k = int(np.argmax(bad))
-            raise self.fail(f"expected a whole frame number first, found {_num(first[k])}", int(self.value_lines[k]))
+            raise self.fail(f"expected a whole frame number first, found {format_number(first[k])}", int(self.value_lines[k]))
         return frames
 
     def _fields(self, flat, at, width, names) -> dict[str, np.ndarray]:
@@ -446,11 +308,11 @@ class _Parser:
             if not rows.any():
                 continue
             raw = flat[at[rows] + j]
-            col, bad = _whole(raw)
+            col, bad = whole(raw)
             if bad.any():
                 k = int(np.flatnonzero(rows)[np.argmax(bad)])
-                raise self.fail(f"expected a whole number for {name} (FAP {1 if name in _VISEME_FIELDS else 2}), "
-                                f"found {_num(flat[at[k] + j])}", int(self.value_lines[k]))
+                raise self.fail(f"expected a whole number for {name} (FAP {1 if name in VISEME_FIELDS else 2}), "
+                                f"found {format_number(flat[at[k] + j])}", int(self.value_lines[k]))
             out[name][rows] = col
         one = width == 1
         for name, default in SELECTION_DEFAULTS.items():
@@ -499,14 +361,14 @@ class _Parser:
             lo, hi = f.value_range
             self.warnings.append(
                 f"{int(outside.sum())} value(s) outside the standard range ({action}), e.g. FAP {f.number} "
-                f"{f.name} = {_num(low[k, j])} at line {self.value_lines[k]} (range {lo}..{hi})")
+                f"{f.name} = {format_number(low[k, j])} at line {self.value_lines[k]} (range {lo}..{hi})")
         negative = sent & _UNI & (low < 0)
         if negative.any():
             k, j = np.argwhere(negative)[0]
             f = _LOW[j]
             self.warnings.append(
                 f"{int(negative.sum())} negative value(s) of uni-directional FAPs ({action}), e.g. FAP "
-                f"{f.number} {f.name} = {_num(low[k, j])} at line {self.value_lines[k]}")
+                f"{f.number} {f.name} = {format_number(low[k, j])} at line {self.value_lines[k]}")
         if clamp:
             clipped = np.clip(low, np.where(_UNI, np.maximum(_LO, 0), _LO), _HI)
             low[...] = np.where(sent, clipped, low)
@@ -534,12 +396,6 @@ def _token_counts(texts: list[str], joined: str) -> np.ndarray:
     return blanks + 1 - trailing
 
 
-def _whole(raw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """raw as int64, and where it is not a whole number an int64 holds exactly."""
-    bad = (raw != np.floor(raw)) | ~(np.abs(raw) < _EXACT_INT)
-    return np.where(bad, 0, raw).astype(np.int64), bad
-
-
 def _fromstring(raw: bytes, dtype) -> np.ndarray | None:
     """Every blank-separated number of raw, or None if one does not parse."""
     try:
@@ -564,64 +420,3 @@ def _as_int(text: str) -> int | None:
 
 def _show(text: str, limit: int = 40) -> str:
     return repr(text if len(text) <= limit else text[:limit] + "...")
-
-
-def _num(value: float) -> str:
-    return _format([value])[0]
-
-
-# ---------------------------------------------------------------------------------------- writing
-
-
-def _format(values) -> list[str]:
-    """Integers where whole, otherwise the shortest decimal that reads back exactly (repr)."""
-    return [str(int(v)) if v.is_integer() else repr(v) for v in map(float, values)]
-
-
-def write_fap(stream: FapStream, path: str | PathLike) -> None:
-    """Write a stream in the standard form: 68 flags, FAP 1 as 4 fields, FAP 2 as 6, LF line ends."""
-    write_text(path, format_fap(stream))
-
-
-def format_fap(stream: FapStream) -> str:
-    """The text `write_fap` writes."""
-    mask = np.asarray(stream.mask, dtype=bool)
-    values = np.asarray(stream.values, dtype=float)
-    n = stream.n_frames
-    if mask.shape != (n, N_FAPS) or values.shape != (n, N_FAPS):
-        raise ValueError(f"mask and values must be ({n}, {N_FAPS})")
-    version = str(stream.version)
-    if len(version.split()) != 1 or version.strip() != version:
-        raise ValueError(f"the version must be one token, not {version!r}")
-    name = str(stream.name)
-    if "\n" in name or "\r" in name or any(t.startswith("#") for t in name.split()) or name != name.strip():
-        raise ValueError(f"the name {name!r} would not read back (line break, '#' comment, outer blanks)")
-    sent = values[:, 2:][mask[:, 2:]]
-    if not np.isfinite(sent).all():
-        raise ValueError("values of sent FAPs must be finite")
-    fields = []
-    for fap, names in ((1, _VISEME_FIELDS), (2, _EXPRESSION_FIELDS)):
-        block = np.stack([np.asarray(stream.highlevel[k], dtype=np.int64) for k in names], axis=1)
-        fields.append(np.where(mask[:, fap - 1 : fap], block, 0))
-    header = " ".join(t for t in (version, name, _num(stream.fps), str(n)) if t)
-    # Mask lines are built as bytes in one go: "0 1 ... 1\n".
-    chars = np.full((n, 2 * N_FAPS), ord(" "), dtype=np.uint8)
-    chars[:, 0::2] = mask.astype(np.uint8) + ord("0")
-    chars[:, -1] = ord("\n")
-    mask_lines = chars.tobytes().decode("ascii").split("\n")
-    counts = mask[:, 2:].sum(axis=1)
-    numbers = _format(sent)
-    ends = np.cumsum(counts).tolist()
-    out = [header]
-    begin = 0
-    for k in range(n):
-        line = [str(int(stream.frame_numbers[k]))]
-        if mask[k, 0]:
-            line.extend(map(str, fields[0][k].tolist()))
-        if mask[k, 1]:
-            line.extend(map(str, fields[1][k].tolist()))
-        line.extend(numbers[begin : ends[k]])
-        begin = ends[k]
-        out.append(mask_lines[k])
-        out.append(" ".join(line))
-    return "\n".join(out) + "\n"

@@ -17,10 +17,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import FaceFormatError
-from ..files import write_bytes
+from ...errors import FaceFormatError
+from ...files import write_bytes
 from .meshfile import MeshFile, load_texture
-from .model import FaceModel, FacePart
+from ..model import FaceModel, FacePart
 
 
 def _statements(lines: list[str]):

@@ -7,11 +7,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import FaceFormatError
-from ..files import write_bytes
-from .axes import parse_axes
+from ...errors import FaceFormatError
+from ...files import write_bytes
+from ..axes import parse_axes
 from .fdp import FdpEntry, FdpSpec, fapu_from_distances
-from .model import FaceModel
+from ..model import FaceModel
 
 FORMAT = "fapplayer-fdp"
 VERSION = 1
@@ -136,7 +136,7 @@ def read_fdp_json(path: str | Path) -> FdpSpec:
 
 def read_point_json(path: str | Path, dims: int, *, what: str, key: str) -> dict[str, np.ndarray]:
     """A JSON file of feature points {"2.1": [..dims numbers..], ...}, optionally under `key`."""
-    from ..mpeg4 import FEATURE_POINTS
+    from ...mpeg4 import FEATURE_POINTS
 
     path = Path(path)
     doc = _read_json(path, what)

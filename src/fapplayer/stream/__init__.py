@@ -1,0 +1,13 @@
+"""FAP streams: the decoded stream (`FapStream`), `.fap` text read and written, its timeline.
+
+- model.py: `FapStream` (fps, values (frames x 68), mask, frame numbers, FAP 1/2 fields, warnings).
+- reader.py / writer.py: `.fap` text, every dialect met in the wild read, the standard form written.
+- timing.py: which stream frame each output frame shows, and how long a video may last.
+- demo.py: the project's own streams, which exercise the high-level FAPs.
+"""
+from .model import EXPRESSION_FIELDS, VISEME_FIELDS, FapStream
+from .reader import as_stream, parse_fap, read_fap
+from .writer import format_fap, write_fap
+
+__all__ = ["EXPRESSION_FIELDS", "FapStream", "VISEME_FIELDS", "as_stream", "format_fap", "parse_fap", "read_fap",
+           "write_fap"]
