@@ -25,7 +25,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
-from fapplayer.cli import face_from_args  # noqa: E402
+from fapplayer.cli.args import face_from_args  # noqa: E402
 from fapplayer.options import parse_size  # noqa: E402
 from fapplayer.output.compare import compare_images  # noqa: E402
 from fapplayer.render import Renderer, select_backend  # noqa: E402

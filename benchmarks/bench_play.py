@@ -53,9 +53,9 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
-from fapplayer.cli import face_from_args  # noqa: E402
+from fapplayer.cli.args import face_from_args  # noqa: E402
 from fapplayer.options import parse_size  # noqa: E402
-from fapplayer.player import play  # noqa: E402
+from fapplayer.play.player import play  # noqa: E402
 from fapplayer.render import select_backend  # noqa: E402
 from fapplayer.stream import write_fap  # noqa: E402
 

@@ -31,9 +31,9 @@ sys.path.insert(0, str(ROOT / "src"))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from fapplayer import speech  # noqa: E402
-from fapplayer.cli import face_from_args  # noqa: E402
+from fapplayer.cli.args import face_from_args  # noqa: E402
 from fapplayer.options import parse_size  # noqa: E402
-from fapplayer.player import play  # noqa: E402
+from fapplayer.play.player import play  # noqa: E402
 from fapplayer.render import select_backend  # noqa: E402
 from bench_play import bare_loop  # noqa: E402
 

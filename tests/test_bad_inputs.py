@@ -121,7 +121,7 @@ def test_an_fdp_vertex_number_of_400_digits(tmp_path):
     (["--size", "8192x8192", "--columns", "3"], "beyond 16384 a side"),
 ])
 def test_sheet_layouts_are_bounded_before_rendering(tmp_path, capsys, monkeypatch, args, message):
-    import fapplayer.output.sheet as sheet
+    import fapplayer.play.sheet as sheet
 
     def refuse(*a, **k):
         raise AssertionError("rendered before the layout was checked")
@@ -131,7 +131,7 @@ def test_sheet_layouts_are_bounded_before_rendering(tmp_path, capsys, monkeypatc
 
 
 def test_sheet_columns_beyond_the_cells_are_the_cells(tmp_path):
-    from fapplayer.output.sheet import make_sheet
+    from fapplayer.play.sheet import make_sheet
 
     images = [np.zeros((20, 16, 3), np.uint8)] * 3
     assert make_sheet(images, ["a", "b", "c"], columns=1_000_000).shape == make_sheet(images, ["a", "b", "c"],

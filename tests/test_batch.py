@@ -15,7 +15,7 @@ import pytest
 from fapplayer.batch import BatchItem, audio_beside, render_many
 from fapplayer.cli import main
 from fapplayer.output.probe import probe_video
-from fapplayer.player import play
+from fapplayer.play.player import play
 from fapplayer.stream import FapStream, write_fap
 
 SIZE = (160, 120)
@@ -282,7 +282,8 @@ def run_cli(*args) -> int:
 
 
 def test_inputs_folders_globs_and_the_wav_beside_a_stream(tmp_path):
-    from fapplayer.cli import batch_items, build_parser
+    from fapplayer.cli.args import batch_items
+    from fapplayer.cli.parser import build_parser
 
     write_streams(tmp_path / "a", 2, 3)
     write_streams(tmp_path / "b" / "deep", 1, 3)
@@ -296,7 +297,8 @@ def test_inputs_folders_globs_and_the_wav_beside_a_stream(tmp_path):
 
 
 def test_manifest_csv_and_json_lines(tmp_path):
-    from fapplayer.cli import batch_items, build_parser
+    from fapplayer.cli.args import batch_items
+    from fapplayer.cli.parser import build_parser
 
     write_streams(tmp_path, 2, 3)
     (tmp_path / "s0.wav").write_bytes(b"RIFF")

@@ -29,7 +29,7 @@ def test_a_point_on_the_axis_is_the_centre_and_up_is_up():
 
 def test_mouth_box_holds_what_a_viseme_changes(face_and_animator):
     from fapplayer.mpeg4 import N_FAPS
-    from fapplayer.output.sheet import SheetCell, mouth_box, render_cells
+    from fapplayer.play.sheet import SheetCell, mouth_box, render_cells
 
     face, _ = face_and_animator
     size = (160, 192)

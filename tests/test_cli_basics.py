@@ -10,21 +10,18 @@ def run(*args):
 def test_every_command_has_help_runs_its_help_and_is_in_the_readme():
     """The parser's commands, each with a help line, `--help` that exits 0, and a line in the
     README's Use section: a command added without documentation fails here."""
-    import argparse
     import re
     from pathlib import Path
 
-    from fapplayer.cli import build_parser
+    from fapplayer.cli.parser import COMMANDS
 
-    parser = build_parser()
-    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
-    helps = {c.dest: c.help for c in sub._choices_actions}
-    assert set(helps) == set(sub.choices) and all(helps.values())
+    listed = re.findall(r"^    (\w+) +(\S.*)$", run("--help").stdout, flags=re.M)
+    assert [name for name, _ in listed] == list(COMMANDS) and all(COMMANDS.values())
     readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
     shell = "\n".join(re.findall(r"```sh\n(.*?)```", readme, flags=re.S))  # the README's command examples
     documented = set(re.findall(r"^fapplayer (\w+)", shell, flags=re.M))
-    assert documented == set(sub.choices) - {"demo"}  # demo is `make demo`
-    for command in sub.choices:
+    assert documented == set(COMMANDS) - {"demo"}  # demo is `make demo`
+    for command in COMMANDS:
         r = run(command, "--help")
         assert r.returncode == 0 and r.stdout.startswith(f"usage: fapplayer {command}"), command
 

@@ -10,7 +10,7 @@ import pytest
 
 from fapplayer.cores import helper_core, run_on_helper_core, usable_core_count
 from fapplayer.output.video import open_writer
-from fapplayer.player import PosesAhead
+from fapplayer.play.player import PosesAhead
 
 pytestmark = pytest.mark.skipif(helper_core() is None,
                                 reason="needs CPU affinity (Linux) and at least two cores to pin helpers to one")

@@ -6,7 +6,7 @@ import pytest
 
 from fapplayer.errors import FapplayerError
 from fapplayer.options import parse_color, parse_size, parse_values
-from fapplayer.output.sheet import expression_cells, make_sheet, sweep_cells, viseme_cells
+from fapplayer.play.sheet import expression_cells, make_sheet, sweep_cells, viseme_cells
 
 
 def cell(rgb, size=(40, 30)) -> np.ndarray:
@@ -98,7 +98,7 @@ def song():
 
 def test_expression_sheet_of_a_real_face(tmp_path, song):
     from fapplayer.output.compare import load_rgb
-    from fapplayer.output.sheet import render_cells, render_sheet
+    from fapplayer.play.sheet import render_cells, render_sheet
 
     cells = expression_cells()[:3]  # neutral, joy, sadness
     images, _ = render_cells(cells, face=song, size=(64, 80))
@@ -116,7 +116,7 @@ def test_expression_sheet_of_a_real_face(tmp_path, song):
 def test_stream_frames_sheet(song):
     from conftest import shared_path
 
-    from fapplayer.output.sheet import render_cells, stream_cells
+    from fapplayer.play.sheet import render_cells, stream_cells
 
     picked = stream_cells(shared_path("streams", "xface_joy.fap"), 3)
     assert picked.picks.tolist() == [0, 54, 107]

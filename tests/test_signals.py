@@ -113,7 +113,7 @@ def test_a_stop_that_a_library_swallows_still_stops_play_and_leaves_nothing(tmp_
     """trimesh wraps its optional imports in `except BaseException`: a SIGTERM that landed there, while
     pyrender imported it, was lost, and the run went on to write its video. A stop that left a
     module half-imported made a later error (`broken`), which is reported as the stop, not as bad input."""
-    import fapplayer.player as player
+    import fapplayer.play.player as player
     from fapplayer.cli import main
     from fapplayer.errors import BackendError
 

@@ -143,7 +143,7 @@ def test_2000_words_stream_with_flat_memory(tmp_path, monkeypatch, face_and_anim
         return submit(self, *args, **kwargs)
 
     monkeypatch.setattr(Renderer, "_submit", counting_submit)
-    from fapplayer.player import play
+    from fapplayer.play.player import play
 
     out = tmp_path / "long.mp4"
     tracemalloc.start()

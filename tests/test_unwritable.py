@@ -18,15 +18,15 @@ STREAM = str(STREAMS / "expressions.fap")
 @pytest.fixture
 def no_rendering(monkeypatch):
     """Rendering anything fails the test: the checks come first."""
-    import fapplayer.output.sheet
-    import fapplayer.player
+    import fapplayer.play.sheet
+    import fapplayer.play.player
 
     class Refused:
         def __init__(self, *a, **k):
             raise AssertionError("rendering started before the output was checked")
 
-    monkeypatch.setattr(fapplayer.player, "Renderer", Refused)
-    monkeypatch.setattr(fapplayer.output.sheet, "Renderer", Refused)
+    monkeypatch.setattr(fapplayer.play.player, "Renderer", Refused)
+    monkeypatch.setattr(fapplayer.play.sheet, "Renderer", Refused)
 
 
 def _images(tmp_path):

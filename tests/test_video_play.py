@@ -6,7 +6,7 @@ import pytest
 from conftest import shared_path
 
 from fapplayer.cli import main
-from fapplayer.player import play
+from fapplayer.play.player import play
 from fapplayer.stream import FapStream
 
 SIZE = (160, 120)

@@ -93,7 +93,7 @@ def _animator(face: Path | None, fdp: Path | None):
 
 def _kept_renderer(face, job: Job):
     """The kept Renderer if it draws `face` as the job asks (player.check_renderer), else a new one kept in its place."""
-    from ..player import check_renderer
+    from ..play.player import check_renderer
     from ..render import Renderer
 
     if _renderer:
@@ -139,7 +139,7 @@ def render_job(job: Job) -> dict:
 
 
 def _play(job: Job) -> dict:
-    from ..player import play
+    from ..play.player import play
     from ..stream import parse_fap
 
     animator = _animator(job.face, job.fdp)

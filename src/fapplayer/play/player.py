@@ -17,16 +17,16 @@ from pathlib import Path
 
 import numpy as np
 
-from .cores import run_on_helper_core
-from .files import check_outputs
-from .output.progress import Progress
-from .output.video import open_writer
-from .heads import default_face
-from .options import DEFAULT_BACKGROUND
-from .render import Renderer
-from .stopping import raise_if_stopped
-from .stream import as_stream
-from .stream.timing import check_length, frame_plan
+from ..cores import run_on_helper_core
+from ..files import check_outputs
+from ..output.progress import Progress
+from ..output.video import open_writer
+from ..heads import default_face
+from ..options import DEFAULT_BACKGROUND
+from ..render import Renderer
+from ..stopping import raise_if_stopped
+from ..stream import as_stream
+from ..stream.timing import check_length, frame_plan
 
 
 
@@ -136,7 +136,7 @@ def play(
     `max_seconds` (default `length_limit(stream)`): frame numbers that skip far ahead would
     otherwise make hours of one held picture.
     """
-    from .animate import Animator
+    from ..animate import Animator
 
     t_start = time.perf_counter()
     check_outputs({"the output": output}, {"the stream": stream if isinstance(stream, (str, os.PathLike)) else None,

@@ -1,0 +1,71 @@
+"""The `fapplayer` command: play | batch | sheet | info | fit | compare | say | visemes | demo.
+
+- parser.py: the argument parser; args.py: what the arguments mean; commands.py: one function
+  a sub-command.
+Errors a user can fix arrive as `FapplayerError` and are printed as one line (exit 2); nothing
+prints a traceback unless FAPPLAYER_DEBUG=1 is set; a stop signal N exits 128 + N.
+"""
+from __future__ import annotations
+
+import os
+import signal
+import sys
+from collections.abc import Sequence
+
+from ..errors import FapplayerError
+
+
+_caches_said: list[str] = []  # an unwritable cache is said once a run, whichever cache found it
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """A Python warning (the caches, numpy) as one `warning:` line, like the program's own."""
+    from ..cache import CacheWarning
+
+    if issubclass(category, CacheWarning):
+        if _caches_said:
+            return
+        _caches_said.append(str(message))
+    print(f"warning: {message}", file=sys.stderr)
+
+
+def _report_stop(signum: int) -> int:
+    print("error: interrupted" if signum == signal.SIGINT else f"error: stopped by {signal.Signals(signum).name}",
+          file=sys.stderr)
+    return 128 + signum
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; returns the exit code (2 for bad input, 128 + N after signal N)."""
+    import warnings
+
+    from ..stopping import Stopped, stopped_by, watch
+
+    with watch():
+        try:
+            from .parser import build_parser
+
+            args = build_parser().parse_args(argv)
+            with warnings.catch_warnings():
+                warnings.showwarning = _show_warning
+                _caches_said.clear()
+                return int(args.func(args) or 0)
+        except FapplayerError as exc:
+            if stopped_by() is not None:  # the stop broke something half-way (an import): not the input's fault
+                return _report_stop(stopped_by())
+            print(f"error: {exc.user_message()}", file=sys.stderr)
+            return 2
+        except KeyboardInterrupt as exc:  # Ctrl-C, or a stop signal (stopping.Stopped)
+            return _report_stop(exc.signum if isinstance(exc, Stopped) else signal.SIGINT)
+        except BrokenPipeError:
+            # `fapplayer info x.fap | head`: the reader left, which is not an error of ours.
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+            return 0
+        except Exception as exc:  # a bug of ours: still one line, the traceback on request
+            if stopped_by() is not None:
+                return _report_stop(stopped_by())
+            if os.environ.get("FAPPLAYER_DEBUG"):
+                raise
+            print(f"error: internal error: {type(exc).__name__}: {exc} (set FAPPLAYER_DEBUG=1 for the traceback)",
+                  file=sys.stderr)
+            return 3

@@ -1,0 +1,268 @@
+"""One function a sub-command: arguments in, calls of the library, a summary out (exit status returned).
+
+Each imports what it needs when it runs, so that `fapplayer --help` and `fapplayer info` load
+neither numba nor OpenGL.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+
+from ..errors import FaceFormatError, FapplayerError
+from ..options import check_fps, parse_color, parse_size, parse_values
+from .args import batch_items, face_from_args, face_inputs, parse_expression
+
+
+def info(args: argparse.Namespace) -> int:
+    """fapplayer info STREAM [--json]."""
+    import json
+
+    from ..mpeg4 import EXPRESSIONS, VISEMES
+    from ..stream import read_fap
+
+    info = read_fap(args.stream, clamp=args.clamp).summary()
+    if args.json:
+        print(json.dumps(info, ensure_ascii=False))
+        return 0
+    frames = info["frames"]
+    numbers = " (frame numbers {}..{})".format(*info["frame_numbers"]) if frames else ""
+    used = info["faps_used"]
+    out = [f"stream    {info['source']}", f"version   {info['version']}", f"name      {info['name']}",
+           f"fps       {info['fps']:g}", f"frames    {frames}{numbers}", f"duration  {info['duration_s']:.3f} s",
+           f"FAPs used {len(used)}" + (": " + " ".join(map(str, used)) if used else "")]
+    for f in info["faps"]:
+        out.append(f"  {f['number']:3d} {f['name']:22s} {f['fapu']:5s} {f['min']:>10} .. {f['max']:<10} "
+                   f"in {f['frames']} frame(s)")
+    names = {"viseme": {v.number: v.name for v in VISEMES}, "expression": {e.number: e.name for e in EXPRESSIONS}}
+    for key, fap in (("viseme", 1), ("expression", 2)):
+        use = info["highlevel"].get(key)
+        if use is None:
+            out.append(f"FAP {fap} {key}: not sent")
+            continue
+        chosen = ", ".join(f"{v} {names[key].get(v, '?')}" for v in use["selected"])
+        ranges = ", ".join(f"{n} {r['min']}..{r['max']}" for n, r in use["fields"].items())
+        out.append(f"FAP {fap} {key}: in {use['frames']} frame(s); {key}s {chosen}; {ranges}")
+    out.append(f"warnings  {len(info['warnings'])}")
+    out.extend(f"  - {w}" for w in info["warnings"])
+    print("\n".join(out))
+    return 0
+
+
+def play(args: argparse.Namespace) -> int:
+    """fapplayer play STREAM -o OUT."""
+    from ..play import player
+    from ..files import check_outputs
+
+    check_outputs({"-o": args.output}, {"STREAM": args.stream, "--audio": args.audio,
+                                        **face_inputs(args.face, args.fdp)})
+    size, background = parse_size(args.size), parse_color(args.background)
+    face = face_from_args(args.face, args.fdp)
+    result = player.play(args.stream, args.output, face=face, audio=args.audio, size=size, view=args.view,
+                         background=background, backend=args.backend, fps=args.fps,
+                         progress=False if args.quiet else None, max_seconds=args.max_seconds)
+    for message in result.warnings:
+        print(f"warning: {message}", file=sys.stderr)
+    if not args.quiet:
+        print(f"wrote {result.output}: {result.frames_written} frames at {result.fps:g} fps "
+              f"({result.frames_written / result.fps:.2f} s), rendered at {result.frames_per_second:.1f} frames/s",
+              file=sys.stderr)
+    return 0
+
+
+def batch(args: argparse.Namespace) -> int:
+    """fapplayer batch INPUTS... -o OUTDIR."""
+    from .. import batch
+
+    items = batch_items(args)
+    try:
+        statuses = batch.render_many(items, args.output, jobs=args.jobs, threads=args.threads,
+                                     scheduler=args.scheduler, force=args.force, backend=args.backend,
+                                     progress=False if args.quiet else None, shared=False if args.copy_back else None)
+    except batch.BatchInterrupted as stop:
+        done = sum(1 for s in stop.statuses if s.status != "pending")
+        print(f"interrupted: {done} of {len(stop.statuses)} items done, no partial file left; run the same "
+              f"command again to render the rest (see {os.path.join(args.output, batch.REPORT_NAME)})", file=sys.stderr)
+        return 130
+    counts = {k: sum(1 for s in statuses if s.status == k) for k in ("ok", "failed", "skipped")}
+    for s in statuses:
+        if s.status == "failed":
+            print(f"failed: {s.error if s.error and s.error.startswith(s.stream) else s.stream + ': ' + str(s.error)}",
+                  file=sys.stderr)
+    if not args.quiet:
+        frames = sum(s.frames or 0 for s in statuses if s.status == "ok")
+        warned = sum(1 for s in statuses if s.status == "ok" and s.warnings)
+        print(f"batch: {counts['ok']} ok, {counts['failed']} failed, {counts['skipped']} skipped (complete); "
+              f"{frames} frames written" + (f"; {warned} with warnings" if warned else "")
+              + f"; see {os.path.join(args.output, batch.REPORT_NAME)}", file=sys.stderr)
+    return 1 if counts["failed"] else 0
+
+
+def sheet(args: argparse.Namespace) -> int:
+    """fapplayer sheet -o OUT.png."""
+    from ..play import sheet
+    from ..files import check_outputs
+
+    check_outputs({"-o": args.output}, {"--stream": args.stream, **face_inputs(args.face, args.fdp)})
+    face = face_from_args(args.face, args.fdp)
+    if args.fap is not None:
+        cells = sheet.sweep_cells(args.fap, parse_values(args.values or "0,256,512,1024"))
+        title = f"FAP {args.fap} sweep"
+    elif args.stream is not None:
+        cells = sheet.stream_cells(args.stream, args.frames)
+        title = f"{os.path.basename(args.stream)}: {len(cells.picks)} frames"
+    elif args.set == "visemes":
+        cells, title = sheet.viseme_cells(), "MPEG-4 visemes (FAP 1)"
+    else:
+        cells, title = sheet.expression_cells(), "MPEG-4 expressions (FAP 2, full intensity)"
+    out, warnings = sheet.render_sheet(
+        cells, args.output, title=f"{title} - {face.name}", columns=args.columns, face=face,
+        size=parse_size(args.size), view=args.view, background=parse_color(args.background),
+        backend=args.backend)
+    for message in warnings:
+        print(f"warning: {message}", file=sys.stderr)
+    if not args.quiet:
+        print(f"wrote {out}", file=sys.stderr)
+    return 0
+
+
+def compare(args: argparse.Namespace) -> int:
+    """fapplayer compare A.png B.png."""
+    from ..output.compare import Tolerance, compare_images, diff_heatmap, load_rgb
+    from ..files import check_outputs
+    from ..images import save_png
+
+    check_outputs({"--diff": args.diff}, {"A": args.a, "B": args.b})
+    tolerance = Tolerance.parse(args.tolerance)
+    a, b = load_rgb(args.a), load_rgb(args.b)
+    if a.shape != b.shape:
+        print(f"{args.a} and {args.b}: sizes differ ({a.shape[1]}x{a.shape[0]} vs {b.shape[1]}x{b.shape[0]})")
+        return 1
+    result = compare_images(a, b)
+    if args.diff:
+        save_png(diff_heatmap(a, b), args.diff)
+    passes = result.passes(tolerance)
+    verdict = "within tolerance" if passes else "BEYOND tolerance: " + "; ".join(result.failures(tolerance))
+    print(f"{result.summary()} -> {verdict}")
+    return 0 if passes else 1
+
+
+def fit(args: argparse.Namespace) -> int:
+    """fapplayer fit TARGETS -o OUT."""
+    from ..heads import default_face
+    from ..face.fit import fit_face
+    from ..face.io import load_face, write_face
+    from ..face import photos
+    from ..face.io.export import face_files
+    from ..face.fit import read_targets
+    from ..files import check_outputs
+
+    outputs = {("-o" if what == "the mesh" else "--fdp-out" if what == "the FDP" else what): path
+               for what, path in face_files(args.output, args.fdp_out).items()}
+    check_outputs(outputs, {"TARGETS": args.targets, "--front": args.front, "--side": args.side,
+                            "--front-landmarks": args.front_landmarks, "--side-landmarks": args.side_landmarks,
+                            **face_inputs(args.face, args.fdp)})
+
+    photo_args = (args.front, args.front_landmarks, args.side, args.side_landmarks)
+    if any(photo_args) and not all(photo_args):
+        raise FapplayerError("--front, --front-landmarks, --side and --side-landmarks go together")
+    if (args.targets is None) == (not any(photo_args)):
+        raise FapplayerError("give either TARGETS.json or the two photos with their landmarks, not both")
+    face = load_face(args.face, args.fdp) if args.face else default_face()
+    notes = list(face.warnings)
+    pair = None
+    if args.targets is not None:
+        targets = read_targets(args.targets)
+    else:
+        targets, pair, found = photos.photo_targets(
+            face, photos.read_landmarks(args.front_landmarks), photos.read_landmarks(args.side_landmarks))
+        notes += found
+    # The built-in head has identity modes: the fit finds the person's shape before DFFD.
+    modes = None
+    if not args.face and not args.no_identity:
+        from ..heads.ict.identity import ict_identity_modes
+        modes = ict_identity_modes()
+    try:
+        fitted = fit_face(face, targets, modes=modes)
+    except FaceFormatError as exc:
+        if exc.path is not None or args.targets is None:
+            raise
+        raise FaceFormatError(exc.reason, args.targets) from None  # a bad target: name the file it came from
+    if pair is not None:
+        fitted = photos.photo_texture(fitted, pair, photos.read_photo(args.front), photos.read_photo(args.side))
+    mesh, fdp = write_face(fitted, args.output, args.fdp_out)
+    for note in notes + fitted.warnings:
+        print(f"warning: {note}", file=sys.stderr)
+    print(f"fitted {len(targets)} feature points of {face.name!r}: wrote {mesh} and {fdp}")
+    print(f"play it with: fapplayer play STREAM.fap --face {mesh} --fdp {fdp}")
+    return 0
+
+
+def say(args: argparse.Namespace) -> int:
+    """fapplayer say TEXT -o OUT.mp4."""
+    import tempfile
+    from contextlib import ExitStack
+    from pathlib import Path
+
+    from .. import speech
+    from ..files import atomic_path, check_outputs
+    from ..output.video import output_kind
+    from ..play.player import play
+    from ..stream import write_fap
+
+    text = sys.stdin.read() if args.text == "-" else args.text
+    check_outputs({"-o": args.output, "--fap": args.fap, "--wav": args.wav}, face_inputs(args.face, args.fdp))
+    muxed = output_kind(args.output) == "mp4"  # GIFs and PNG frames carry no sound (keep it with --wav)
+    expression = parse_expression(args.expression) if args.expression else None
+    size, background = parse_size(args.size), parse_color(args.background)
+    check_fps(args.fps, "--fps")
+    with ExitStack() as keep:
+        # --wav is renamed into place only when the video is done; otherwise it is a temporary file.
+        if args.wav:
+            wav = keep.enter_context(atomic_path(args.wav))
+        else:
+            wav = Path(keep.enter_context(tempfile.TemporaryDirectory(prefix="fapplayer-say-"))) / "speech.wav"
+        # Speech first: it is quick, and a bad text or voice should not wait for the face.
+        stream, spoken = speech.text_stream(text, wav, voice=args.voice, rate=args.rate, fps=args.fps,
+                                            expression=expression)
+        face = face_from_args(args.face, args.fdp)
+        result = play(stream, args.output, face=face, audio=wav if muxed else None, size=size, view=args.view,
+                      background=background, backend=args.backend, progress=False if args.quiet else None)
+        if args.fap:
+            write_fap(stream, args.fap)
+    for message in result.warnings:
+        print(f"warning: {message}", file=sys.stderr)
+    if not args.quiet:
+        kept = "".join(f", {p}" for p in (args.fap, args.wav) if p)
+        print(f"wrote {result.output}{kept}: {spoken.duration:.2f} s of speech ({spoken.language}, "
+              f"{len(spoken.phones)} phones), {result.frames_written} frames at {result.fps:g} fps", file=sys.stderr)
+    return 0
+
+
+def visemes(args: argparse.Namespace) -> int:
+    """fapplayer visemes TIMINGS -o OUT.fap."""
+    from .. import speech
+    from ..files import check_outputs
+    from ..stream import write_fap
+
+    check_outputs({"-o": args.output}, {"TIMINGS": args.timings})
+    check_fps(args.fps, "--fps")
+    expression = parse_expression(args.expression) if args.expression else None
+    phones = speech.read_phones(args.timings, tier=args.tier)
+    alphabet = args.alphabet or speech.guess_alphabet(p.label for p in phones)
+    stream = speech.phones_stream(phones, args.fps, alphabet=alphabet, expression=expression)
+    write_fap(stream, args.output)
+    for message in stream.warnings:
+        print(f"warning: {message}", file=sys.stderr)
+    if not args.quiet:
+        print(f"wrote {args.output}: {stream.n_frames} frames at {stream.fps:g} fps ({stream.duration:.2f} s, "
+              f"{len(phones)} phones read as {alphabet})", file=sys.stderr)
+    return 0
+
+
+def demo(args: argparse.Namespace) -> int:
+    """fapplayer demo --out renders: what `make demo` runs."""
+    from ..play.reel import render_demo
+
+    render_demo(args.out, args.backend, args.quiet)
+    return 0

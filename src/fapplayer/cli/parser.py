@@ -1,0 +1,127 @@
+"""The argument parser of every sub-command (it imports no numpy, numba or OpenGL)."""
+from __future__ import annotations
+
+import argparse
+
+from ..options import BACKEND_NAMES
+from . import commands
+from .args import add_render_arguments
+
+#: Each sub-command and its one-line help, in the order `fapplayer --help` lists them.
+COMMANDS = {
+    "info": "what is in a .fap stream, and what is wrong with it",
+    "play": "render a .fap stream to video",
+    "batch": "render many .fap streams on every core, or on a Dask cluster",
+    "sheet": "a labelled picture grid of expressions, visemes, a FAP sweep or frames",
+    "compare": "compare two images (PSNR, SSIM), exit 1 beyond tolerance",
+    "fit": "personalise the generic head to measured feature points",
+    "say": "speak a text with eSpeak NG: a talking-head video with the speech muxed in",
+    "visemes": "phoneme timings (MBROLA .pho, Praat TextGrid) -> a .fap stream",
+    "demo": "render the built-in demonstration (what `make demo` runs)",
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of every sub-command."""
+    parser = argparse.ArgumentParser(prog="fapplayer", description="Play and render MPEG-4 facial animation streams.")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    p = sub.add_parser("info", help=COMMANDS["info"])
+    p.add_argument("stream")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--clamp", action="store_true", help="report values as clamped into the standard ranges")
+    p.set_defaults(func=commands.info)
+
+    p = sub.add_parser("play", help=COMMANDS["play"])
+    p.add_argument("stream")
+    p.add_argument("-o", "--output", required=True, metavar="OUT", help="OUT.mp4, OUT.gif or frames/%%05d.png")
+    p.add_argument("--audio", metavar="WAV", help="sound track muxed as AAC (mp4 only)")
+    add_render_arguments(p, default_size="640x480")
+    p.add_argument("--fps", type=float, help="output frame rate (default: the stream's)")
+    p.add_argument("--max-seconds", type=float, metavar="S",
+                   help="longest video allowed (default: 10x the stream's frames at its frame rate, at least 60)")
+    p.set_defaults(func=commands.play)
+
+    p = sub.add_parser("batch", help=COMMANDS["batch"],
+                       description="Render many streams: one video per stream in OUTDIR, and OUTDIR/batch.json "
+                                   "with each item's status. Rerunning skips the items whose videos are complete. "
+                                   "Exit 1 when an item failed.")
+    p.add_argument("inputs", nargs="+", metavar="INPUT",
+                   help=".fap files, folders, globs, or manifests (.csv, .jsonl: stream,audio,face,fdp,output,options)")
+    p.add_argument("-o", "--output", required=True, metavar="OUTDIR", help="folder for the videos and batch.json")
+    add_render_arguments(p, default_size="640x480")
+    p.add_argument("--fps", type=float, help="output frame rate (default: each stream's)")
+    p.add_argument("--jobs", type=int, metavar="N", help="worker processes (default: one for every two cores)")
+    p.add_argument("--threads", type=int, metavar="T", help="rasteriser threads a process (LP_NUM_THREADS; default: the cores left over)")
+    p.add_argument("--scheduler", metavar="ADDR", help="run on Dask: tcp://host:8786 (an existing cluster) or local "
+                                                      "(a LocalCluster); needs the 'cluster' extra")
+    p.add_argument("--copy-back", action="store_true", help="with --scheduler: send the videos back to this "
+                                                            "machine instead of workers writing into OUTDIR")
+    p.add_argument("--force", action="store_true", help="render every item again, complete or not")
+    p.set_defaults(func=commands.batch)
+
+    p = sub.add_parser("sheet", help=COMMANDS["sheet"])
+    p.add_argument("-o", "--output", required=True, metavar="OUT.png")
+    p.add_argument("--set", choices=("expressions", "visemes"), default="expressions", help="what to show (default expressions)")
+    p.add_argument("--fap", type=int, metavar="N", help="sweep low-level FAP N instead (see --values)")
+    p.add_argument("--values", metavar="V,V,...", help="FAP values of the sweep (default 0,256,512,1024)")
+    p.add_argument("--stream", metavar="S", help="show frames sampled from stream S instead (see --frames)")
+    p.add_argument("--frames", type=int, default=8, metavar="N", help="frames sampled from --stream (default 8)")
+    p.add_argument("--columns", type=int, metavar="N", help="cells per row")
+    add_render_arguments(p, default_size="200x240")
+    p.set_defaults(func=commands.sheet)
+
+    p = sub.add_parser("compare", help=COMMANDS["compare"])
+    p.add_argument("a", metavar="A.png")
+    p.add_argument("b", metavar="B.png")
+    p.add_argument("--diff", metavar="D.png", help="write a difference heat-map")
+    p.add_argument("--tolerance", metavar="SPEC", help="lowest scores accepted, e.g. psnr=30,ssim=0.95,patch=0.5 (these are the defaults)")
+    p.set_defaults(func=commands.compare)
+
+    p = sub.add_parser("fit", help=COMMANDS["fit"])
+    p.add_argument("targets", nargs="?", help='JSON {"2.1": [x, y, z], ...} (or use the four photo options)')
+    p.add_argument("-o", "--output", required=True, help="the fitted face: .glb, .gltf or .obj (+ .mtl, .png)")
+    p.add_argument("--fdp-out", help="its JSON FDP (default: beside the output as STEM.fdp.json)")
+    p.add_argument("--face", help="the face to fit (default: the built-in head)")
+    p.add_argument("--fdp", help="the FDP file of --face")
+    p.add_argument("--front", help="front photo")
+    p.add_argument("--front-landmarks", help='JSON {"2.1": [u, v], ...}: pixels on the front photo')
+    p.add_argument("--side", help="side photo (profile)")
+    p.add_argument("--side-landmarks", help='JSON {"2.1": [u, v], ...}: pixels on the side photo')
+    p.add_argument("--no-identity", action="store_true",
+                   help="fit the built-in head by DFFD alone, without its identity modes")
+    p.set_defaults(func=commands.fit)
+
+    p = sub.add_parser("say", help=COMMANDS["say"])
+    p.add_argument("text", help='what to say (- reads it from standard input)')
+    p.add_argument("-o", "--output", required=True, metavar="OUT", help="OUT.mp4, OUT.gif or frames/%%05d.png")
+    p.add_argument("--voice", default="en-us", help="an eSpeak NG voice or language: en-us, en-gb, de, fr, zh... "
+                   "(`espeak-ng --voices`; default en-us)")
+    p.add_argument("--rate", type=int, default=175, metavar="WPM", help="words per minute, 80-450 (default 175)")
+    p.add_argument("--expression", metavar="NAME:INTENSITY", help="an expression held under the speech (FAP 2), "
+                   "e.g. joy:0.6")
+    add_render_arguments(p, default_size="640x480")
+    p.add_argument("--fps", type=float, default=25.0, help="frame rate of the stream and the video (default 25)")
+    p.add_argument("--fap", metavar="OUT.fap", help="keep the FAP stream")
+    p.add_argument("--wav", metavar="OUT.wav", help="keep the speech audio")
+    p.set_defaults(func=commands.say)
+
+    p = sub.add_parser("visemes", help=COMMANDS["visemes"])
+    p.add_argument("timings", help="a .pho or .TextGrid file")
+    p.add_argument("-o", "--output", required=True, metavar="OUT.fap")
+    p.add_argument("--fps", type=float, default=25.0, help="frame rate (default 25)")
+    p.add_argument("--alphabet", choices=("sampa", "arpabet", "ipa", "espeak-en"),
+                   help="how the phonemes are written (default: guessed from the labels)")
+    p.add_argument("--tier", help="the TextGrid tier of phones (default: the one named phones, or the only one)")
+    p.add_argument("--expression", metavar="NAME:INTENSITY", help="an expression held under the speech, e.g. joy:0.6")
+    p.add_argument("--quiet", action="store_true", help="no summary line")
+    p.set_defaults(func=commands.visemes)
+
+    p = sub.add_parser("demo", help=COMMANDS["demo"])
+    p.add_argument("--out", default="renders", help="folder for demo.mp4 and expressions.png (default renders)")
+    p.add_argument("--backend", choices=BACKEND_NAMES, help="offscreen GL (default $FAPPLAYER_BACKEND or egl)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=commands.demo)
+    return parser
+
+

@@ -1,0 +1,1 @@
+"""Playing: a stream on a face to video (player.py), picture sheets (sheet.py), the demo reel (reel.py)."""
