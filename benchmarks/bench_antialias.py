@@ -57,11 +57,11 @@ def renderer_drawing(face, size, factor: float | str) -> Renderer:
     """A Renderer of `face` whose GL side draws at `factor` times the size (or 'msaa')."""
     from fapplayer.render.gpu import TimedRenderer
 
-    renderer = Renderer(face, size, backend="egl")
-    renderer._platform.make_current()
-    renderer._gl.delete()
-    renderer._gl = msaa_renderer_class()(*size) if factor == "msaa" else TimedRenderer(*size, factor)
-    renderer.supersampling = renderer._gl.supersampling
+    if factor == "msaa":
+        drawing = lambda w, h, _: msaa_renderer_class()(w, h)  # noqa: E731
+    else:
+        drawing = lambda w, h, _: TimedRenderer(w, h, factor)  # noqa: E731
+    renderer = Renderer(face, size, backend="egl", drawing=drawing)
     renderer.render()
     return renderer
 
@@ -84,10 +84,10 @@ def main() -> int:
     for k in range(args.rounds):
         for name in list(ways) if k % 2 == 0 else list(ways)[::-1]:
             r = renderers[name]
-            r._platform.make_current()
+            r.make_current()
             cpu, wall = time.process_time(), time.perf_counter()
             for _ in range(args.frames):
-                r._moved = True  # draw again, though nothing moved
+                r.redraw()  # draw again, though nothing moved
                 pictures[name] = r.render()
             times[name].append(((time.process_time() - cpu) / args.frames, (time.perf_counter() - wall) / args.frames))
     base = np.array(times["2x"])

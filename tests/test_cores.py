@@ -45,10 +45,10 @@ def test_mp4_writer_thread_and_ffmpeg_run_on_the_helper_core(tmp_path):
     mine = os.sched_getaffinity(0)
     with open_writer(tmp_path / "a.mp4", (64, 48), 25.0) as writer:
         writer.write(np.zeros((48, 64, 3), np.uint8), 2)
-        assert affinity_of(writer._thread.native_id, helper_core()) == helper_core()
-        assert os.sched_getaffinity(writer._ffmpeg.pid) == helper_core()
+        assert affinity_of(writer.thread_id, helper_core()) == helper_core()
+        assert os.sched_getaffinity(writer.encoder_pid) == helper_core()
         # niced from the parent after the spawn (no preexec_fn, which is unsafe with threads)
-        assert os.getpriority(os.PRIO_PROCESS, writer._ffmpeg.pid) == min(19, os.getpriority(os.PRIO_PROCESS, 0) + 10)
+        assert os.getpriority(os.PRIO_PROCESS, writer.encoder_pid) == min(19, os.getpriority(os.PRIO_PROCESS, 0) + 10)
     assert os.sched_getaffinity(0) == mine  # the calling (drawing) thread is never pinned
     assert (tmp_path / "a.mp4").stat().st_size > 0
 
@@ -83,10 +83,10 @@ def test_cores_are_counted_from_the_affinity_not_the_machine():
     try:
         os.sched_setaffinity(0, {min(mine)})
         assert usable_core_count() == 1
-        from fapplayer.dffd.sibson import _thread_count
+        from fapplayer.dffd.sibson import kernel_threads
         from fapplayer.output.video import x264_threads
 
-        assert x264_threads() == 1 and (os.environ.get("FAPPLAYER_THREADS") or _thread_count() == 1)
+        assert x264_threads() == 1 and (os.environ.get("FAPPLAYER_THREADS") or kernel_threads() == 1)
     finally:
         os.sched_setaffinity(0, mine)
     assert usable_core_count() == len(mine)

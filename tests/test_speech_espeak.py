@@ -131,7 +131,7 @@ def test_2000_words_stream_with_flat_memory(tmp_path, monkeypatch, face_and_anim
     # Rendering the whole stream: traced memory between frames stays flat (a frame of 160x120
     # is 57.6 kB: 80 frames held would be 4.6 MB). Stopped after 100 frames: no file left.
     seen: list[int] = []
-    submit = Renderer._submit  # where play's frames are drawn (Renderer.drawings)
+    submit = Renderer.draw  # where play's frames are drawn (Renderer.drawings)
 
     class Enough(Exception):
         pass
@@ -142,7 +142,7 @@ def test_2000_words_stream_with_flat_memory(tmp_path, monkeypatch, face_and_anim
             raise Enough
         return submit(self, *args, **kwargs)
 
-    monkeypatch.setattr(Renderer, "_submit", counting_submit)
+    monkeypatch.setattr(Renderer, "draw", counting_submit)
     from fapplayer.play.player import play
 
     out = tmp_path / "long.mp4"

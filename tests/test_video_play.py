@@ -68,7 +68,7 @@ def test_a_failed_play_leaves_no_file(tmp_path, song, monkeypatch):
     from fapplayer.render import Renderer
 
     calls = {"n": 0}
-    original = Renderer._submit  # where play's frames are drawn (Renderer.drawings)
+    original = Renderer.draw  # where play's frames are drawn (Renderer.drawings)
 
     def failing(self, slot):
         calls["n"] += 1
@@ -76,7 +76,7 @@ def test_a_failed_play_leaves_no_file(tmp_path, song, monkeypatch):
             raise BackendError("simulated GL failure")
         return original(self, slot)
 
-    monkeypatch.setattr(Renderer, "_submit", failing)
+    monkeypatch.setattr(Renderer, "draw", failing)
     out = tmp_path / "v.mp4"
     with pytest.raises(BackendError, match="simulated"):
         play(jaw_stream(range(6)), out, face=song, size=SIZE, progress=False)

@@ -180,7 +180,7 @@ class Triangulation:
                            self.hull_planes, X[lo:hi], self.scale, width, FACES,
                            idx[lo:hi], wts[lo:hi], cnt[lo:hi], status[lo:hi])
 
-        threads = _thread_count()
+        threads = kernel_threads()
         if threads == 1 or len(X) < _PARALLEL_MIN:
             run(0, len(X))
             return
@@ -208,7 +208,7 @@ class Triangulation:
         return best + NEAREST_NUDGE * (centroid - best)
 
 
-def _thread_count() -> int:
+def kernel_threads() -> int:
     """Threads for the kernel: FAPPLAYER_THREADS, else the CPUs this process may use."""
     env = os.environ.get("FAPPLAYER_THREADS")
     if env and env.isdigit() and int(env) > 0:

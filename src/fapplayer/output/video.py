@@ -118,6 +118,16 @@ class FrameWriter:
         self._thread = threading.Thread(target=self._run, name=f"writer:{self.path.name}", daemon=True)
         self._thread.start()
 
+    @property
+    def thread_id(self) -> int | None:
+        """The native id of the writer's thread (where encoding runs: cores.py pins it)."""
+        return self._thread.native_id
+
+    @property
+    def encoder_pid(self) -> int | None:
+        """The process id of the encoder (ffmpeg) this writer feeds, if it has one."""
+        return None
+
     # -- to implement -----------------------------------------------------------------------
     def _start(self) -> None:
         """Open the temporary output."""
@@ -232,6 +242,11 @@ class Mp4Writer(FrameWriter):
         if self.audio is not None:
             self.audio_seconds = audio_duration(self.audio)
         super().__init__(path, size, fps)
+
+    @property
+    def encoder_pid(self) -> int | None:
+        """The process id of this writer's ffmpeg."""
+        return self._ffmpeg.pid
 
     def _start(self) -> None:
         from fractions import Fraction

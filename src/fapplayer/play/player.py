@@ -44,7 +44,7 @@ class PlayResult:
     deform_seconds: float  # Animator: FAP values -> vertices (in its own thread, overlapped)
     update_seconds: float  # normals, lighting and vertex buffers for the GPU (in the pose thread, overlapped)
     upload_seconds: float  # glBufferSubData of changed parts
-    render_seconds: float  # drawing (pyrender's pass, without upload and read-back)
+    render_seconds: float  # drawing: pyrender's pass, without upload and read-back (Renderer.gl_seconds less those)
     readback_seconds: float  # pixels back from the GPU (the drawing, before it is shrunk)
     encode_seconds: float  # writer thread (shrinking the drawing, ffmpeg pipe, PNG/GIF compression), overlapped
     warnings: list[str] = field(default_factory=list)
@@ -174,7 +174,7 @@ def play(
             deform = poses.deform_seconds
             counts_now = renderer_counts(renderer)
             stats = {name: counts_now[name] - before[name] for name in before}  # this stream's share
-            stats["render_seconds"] -= stats["upload_seconds"] + stats["readback_seconds"]
+            stats["render_seconds"] = stats.pop("gl_seconds") - stats["upload_seconds"] - stats["readback_seconds"]
     return PlayResult(
         output=writer.path,
         frames_written=writer.frames_written,
@@ -203,4 +203,4 @@ def renderer_counts(renderer) -> dict[str, float]:
     """A Renderer's running totals (frames, seconds by stage), to take one stream's share of them."""
     return dict(frames_rendered=renderer.frames_rendered, frames_drawn=renderer.frames_drawn,
                 update_seconds=renderer.update_seconds, upload_seconds=renderer.upload_seconds,
-                render_seconds=renderer.render_seconds, readback_seconds=renderer.readback_seconds)
+                gl_seconds=renderer.gl_seconds, readback_seconds=renderer.readback_seconds)

@@ -80,7 +80,10 @@ class Renderer:
         view: str = "front",
         background: tuple[float, float, float] = DEFAULT_BACKGROUND,
         backend: str | None = None,
+        drawing: Callable[[int, int, float], object] | None = None,
     ):
+        """`drawing(width, height, supersampling)` makes the GL side (default gpu.TimedRenderer): benchmarks
+        swap it to compare ways of antialiasing."""
         width, height = (int(size[0]), int(size[1]))
         if width < 1 or height < 1:
             raise ValueError(f"image size must be positive, got {width}x{height}")
@@ -95,7 +98,7 @@ class Renderer:
         self.frames_drawn = 0  # of those, drawn by GL (the rest repeat the last, nothing having moved)
         self._last_drawing: Drawing | None = None
         self._moved = False  # a part was given new positions since the last draw
-        self.render_seconds = 0.0  # pyrender's render call, including upload and read-back
+        self.gl_seconds = 0.0  # everything GL does for a frame: upload, drawing and read-back
         self.update_seconds = 0.0  # normals, lighting and interleaving of changed parts (prepare), on the CPU
 
         import pyrender  # only now: select_backend() has set PYOPENGL_PLATFORM
@@ -144,7 +147,7 @@ class Renderer:
             platform.init_context()
             platform.make_current()
             self._platform = platform
-            self._gl = TimedRenderer(width, height, backend_module(self.backend).SUPERSAMPLING)
+            self._gl = (drawing or TimedRenderer)(width, height, backend_module(self.backend).SUPERSAMPLING)
             self.supersampling = self._gl.supersampling  # the drawing's size over the picture's
         except Exception as exc:  # EGL/OSMesa report a missing device as assertion or GL errors
             if self._platform is not None:
@@ -236,7 +239,7 @@ class Renderer:
                 continue
             if pipelined:
                 slot = 1 - slot
-                self._submit(slot)
+                self.draw(slot)
                 if waiting:
                     yield from self._collect(1 - slot, waiting)
                 waiting = [payload]
@@ -245,8 +248,9 @@ class Renderer:
         if waiting:
             yield from self._collect(slot, waiting)
 
-    def _submit(self, slot: int) -> None:
-        """Start drawing the scene as it now is into drawing `slot` (the rasteriser works on, in its threads)."""
+    def draw(self, slot: int) -> None:
+        """Start drawing the scene as it now is into drawing `slot` (the rasteriser works on, in its
+        threads); `drawings` calls it once for each frame it draws, and only it."""
         self._platform.make_current()
         t0 = time.perf_counter()
         self._gl.use_slot(slot)
@@ -259,7 +263,7 @@ class Renderer:
             self._gl.deferred = False
         self._moved = False
         self.frames_drawn += 1
-        self.render_seconds += time.perf_counter() - t0
+        self.gl_seconds += time.perf_counter() - t0
 
     def _collect(self, slot: int | None, payloads: list) -> Iterator[tuple[Drawing, object]]:
         """The drawing in `slot` (None: draw and read now, without framebuffers) for each payload."""
@@ -276,7 +280,7 @@ class Renderer:
                 rgba = self._gl.read_drawing(slot)
         except Exception as exc:
             raise BackendError(f"rendering frame {self.frames_rendered} failed: {type(exc).__name__}: {exc}") from None
-        self.render_seconds += time.perf_counter() - t0
+        self.gl_seconds += time.perf_counter() - t0
         self._check_drawn(rgba)
         drawing = self._last_drawing = Drawing(rgba, self._gl.shrink)
         for payload in payloads:
@@ -295,6 +299,14 @@ class Renderer:
                 f"frame {self.frames_rendered} came back empty from the {self.backend} backend "
                 f"(only background colour, though the face is framed in view)"
             )
+
+    def redraw(self) -> None:
+        """Draw the next frame even if nothing moved (benchmarks time the drawing itself)."""
+        self._moved = True
+
+    def make_current(self) -> None:
+        """Make this renderer's GL context current in the calling thread (before GL calls of one's own)."""
+        self._platform.make_current()
 
     def release(self) -> None:
         """Let another thread draw with this renderer next (its GL context stops being current in this one)."""
