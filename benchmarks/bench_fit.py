@@ -22,7 +22,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from test_fit_identity import person, rms  # noqa: E402
 
 from fapplayer.face import builtin_head  # noqa: E402
-from fapplayer.face.fit import fit_face  # noqa: E402
+from fapplayer.fit import fit_face  # noqa: E402
 from fapplayer.face.ict import ict_identity_modes  # noqa: E402
 
 

@@ -6,7 +6,7 @@ import pytest
 
 from fapplayer.errors import FaceFormatError, MissingFeaturePointsError
 from fapplayer.face import FaceModel, FacePart, FeaturePoint
-from fapplayer.face.fit import fit_face, read_targets, similarity
+from fapplayer.fit import fit_face, read_targets, similarity
 from fapplayer.mpeg4 import Fapu
 
 # Where some feature points sit on a unit-ish head (x left, y up, z forward).

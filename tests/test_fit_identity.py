@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from fapplayer.geometry import rotation
-from fapplayer.face.fit import fit_face, fit_identity
+from fapplayer.fit import fit_face, fit_identity
 
 
 @pytest.fixture(scope="module")

@@ -7,8 +7,8 @@ from PIL import Image
 from test_fit import synthetic_head
 
 from fapplayer.errors import MissingFeaturePointsError
-from fapplayer.face.fit import fit_face, similarity
-from fapplayer.face.photos import mirror_partners, photo_targets, photo_texture
+from fapplayer.fit import fit_face, similarity
+from fapplayer.fit.photos import mirror_partners, photo_targets, photo_texture
 
 
 @pytest.fixture(scope="module")

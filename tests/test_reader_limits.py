@@ -7,7 +7,7 @@ import pytest
 from fapplayer.errors import FaceFormatError
 from fapplayer.face import load_face
 from fapplayer.face.fdpjson import read_fdp_json
-from fapplayer.face.fit import read_targets
+from fapplayer.fit import read_targets
 
 TRIANGLE = "Shape { geometry IndexedFaceSet { coord Coordinate { point [0 0 0, 1 0 0, 0 1 0] } coordIndex [0 1 2 -1] } }"
 

@@ -300,10 +300,9 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 
 def _cmd_fit(args: argparse.Namespace) -> int:
     """fapplayer fit TARGETS -o OUT."""
-    from .face import default_face, fit_face, load_face, write_face
-    from .face import photos
+    from .face import default_face, load_face, write_face
     from .face.export import face_files
-    from .face.fit import read_targets
+    from .fit import fit_face, photos, read_targets
     from .output.files import check_outputs
 
     outputs = {("-o" if what == "the mesh" else "--fdp-out" if what == "the FDP" else what): path

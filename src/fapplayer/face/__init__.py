@@ -24,8 +24,8 @@ def __getattr__(name: str):
     if name == "symmetric_head":
         from .symmetric import symmetric_head
         return symmetric_head
-    if name == "fit_face":
-        from .fit import fit_face
+    if name == "fit_face":  # personalisation lives in fapplayer.fit; kept here for existing callers
+        from ..fit import fit_face
         return fit_face
     if name == "write_face":
         from .export import write_face

@@ -23,9 +23,9 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import FaceFormatError, MissingFeaturePointsError
-from .fdpjson import read_point_json
+from ..face.fdpjson import read_point_json
+from ..face.model import FaceModel, FacePart
 from .fit import similarity
-from .model import FaceModel, FacePart
 
 
 @dataclass(frozen=True)

@@ -24,8 +24,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import FaceFormatError, MissingFeaturePointsError
-from .fdpjson import MAX_COORDINATE, coordinates, read_point_json
-from .model import FaceModel
+from ..face.fdpjson import MAX_COORDINATE, coordinates, read_point_json
+from ..face.model import FaceModel
 
 
 def similarity(source: np.ndarray, target: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
