@@ -150,11 +150,9 @@ def compare(args: argparse.Namespace) -> int:
 def fit(args: argparse.Namespace) -> int:
     """fapplayer fit TARGETS -o OUT."""
     from ..heads import default_face
-    from ..face.fit import fit_face
     from ..face.io import load_face, write_face
-    from ..face import photos
     from ..face.io.export import face_files
-    from ..face.fit import read_targets
+    from ..fit import fit_face, photos, read_targets
     from ..files import check_outputs
 
     outputs = {("-o" if what == "the mesh" else "--fdp-out" if what == "the FDP" else what): path

@@ -13,7 +13,7 @@ MOVED = {"builtin_head": ("fapplayer.heads", "default_face"), "default_face": ("
          "symmetric_head": ("fapplayer.heads.symmetric", "symmetric_head"),
          "load_face": ("fapplayer.face.io", "load_face"), "read_fdp": ("fapplayer.face.io", "read_fdp"),
          "read_mesh": ("fapplayer.face.io", "read_mesh"), "write_face": ("fapplayer.face.io", "write_face"),
-         "fit_face": ("fapplayer.face.fit", "fit_face")}
+         "fit_face": ("fapplayer.fit", "fit_face")}
 
 
 def __getattr__(name: str):
