@@ -17,3 +17,12 @@ def test_rotation_matches_scipy_for_any_axis_length(seed):
 def test_a_zero_axis_is_no_turn_and_y_turns_z_towards_x():
     np.testing.assert_array_equal(rotation((0, 0, 0), 1.0), np.eye(3))
     np.testing.assert_allclose(rotation((0, 1, 0), np.pi / 2) @ [0, 0, 1], [1, 0, 0], atol=1e-15)
+
+
+def test_smoothstep_is_flat_at_both_ends_and_clipped():
+    from fapplayer.geometry import smoothstep
+
+    t = np.array([-1.0, 0.0, 0.25, 0.5, 1.0, 2.0])
+    np.testing.assert_allclose(smoothstep(t), [0.0, 0.0, 0.15625, 0.5, 1.0, 1.0], atol=1e-15)
+    h = 1e-6
+    assert abs(smoothstep(np.array([h]))[0]) < 1e-11 and abs(1.0 - smoothstep(np.array([1.0 - h]))[0]) < 1e-11

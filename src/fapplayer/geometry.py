@@ -1,5 +1,6 @@
 """Geometry every stage may use: rotation matrices (the one formula: VRML transforms, eyes and
-head, camera views), the least-squares sphere (eyeballs) and farthest-point sampling (controls).
+head, camera views), the least-squares sphere (eyeballs), farthest-point sampling (controls) and
+the smoothstep fade (the one answer for a smooth 0 -> 1 ramp).
 
 Our own closed form rather than `scipy.spatial.transform.Rotation`: the animator builds a few
 per frame, and scipy's object costs about three times as much for one matrix (70 against 24 µs).
@@ -69,3 +70,9 @@ def farthest_points(points: np.ndarray, count: int, avoid: np.ndarray, min_gap: 
         chosen.append(i)
         np.minimum(d, np.linalg.norm(points - points[i], axis=1), out=d)
     return np.array(sorted(chosen), int)
+
+
+def smoothstep(t: np.ndarray) -> np.ndarray:
+    """3t^2 - 2t^3 of t clipped to [0, 1]: 0 below 0, 1 above 1, flat at both ends."""
+    t = np.clip(t, 0.0, 1.0)
+    return t * t * (3.0 - 2.0 * t)

@@ -1,0 +1,64 @@
+"""Mesh connectivity, the one answer: a triangle mesh's edges, its welded vertices, the graph of
+its edges and its pieces, and the vertices on its border.
+
+A leaf (numpy and scipy only). Vertices are rows of a (n, 3) array; triangles are rows of a
+(m, 3) array of vertex indices. "Welded" means that vertices at exactly one position are one
+node: a head made of parts (a skin, a socket stitched on at the lid margins with its own copy
+of the border, seams split by material) is one surface only once its copies are merged.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+
+def triangle_edges(faces: np.ndarray) -> np.ndarray:
+    """(3m, 2) the three edges of every triangle, (a, b), (b, c), (c, a) blocks in that order
+    (an edge shared by two triangles appears twice, once each way on a consistent mesh)."""
+    f = np.asarray(faces)
+    return np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])
+
+
+def weld_ids(points: np.ndarray) -> np.ndarray:
+    """(n,) one id per distinct position: vertices at exactly one position share their id
+    (ids number the distinct positions in lexicographic order, 0 .. count - 1)."""
+    _, weld = np.unique(np.asarray(points), axis=0, return_inverse=True)
+    return weld.reshape(-1)
+
+
+def welded_graph(points: np.ndarray, edges: np.ndarray):
+    """(graph, weld): the symmetric sparse graph (CSR) of `edges` over weld ids, each edge weighted
+    1 / its length, an edge met more than once summing its weights; weld[i] is vertex i's id.
+    Edges of zero length and edges between copies of one position are left out."""
+    from scipy.sparse import coo_matrix
+
+    points = np.asarray(points)
+    weld = weld_ids(points)
+    e = np.asarray(edges).reshape(-1, 2)
+    length = np.linalg.norm(points[e[:, 0]] - points[e[:, 1]], axis=1)
+    a, b = weld[e[:, 0]], weld[e[:, 1]]
+    keep = (a != b) & (length > 0)
+    a, b, w = a[keep], b[keep], 1.0 / length[keep]
+    n = int(weld.max()) + 1 if len(weld) else 0
+    g = coo_matrix((np.concatenate([w, w]), (np.concatenate([a, b]), np.concatenate([b, a]))), shape=(n, n)).tocsr()
+    g.data[:] = np.maximum(g.data, 0.0)
+    g.sum_duplicates()
+    return g, weld
+
+
+def components(faces: np.ndarray, n: int) -> np.ndarray:
+    """(n,) the connected piece of the mesh each of its n vertices belongs to (a vertex in no
+    triangle is a piece of its own)."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    f = np.asarray(faces)
+    # Two edges a triangle suffice to connect its three corners.
+    e = np.concatenate([f[:, [0, 1]], f[:, [1, 2]]])
+    return connected_components(coo_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(n, n)), directed=False)[1]
+
+
+def boundary_vertices(faces: np.ndarray) -> np.ndarray:
+    """Vertices on a mesh border (an edge used by one triangle only), sorted."""
+    edges = np.sort(triangle_edges(faces), axis=1)
+    unique, count = np.unique(edges, axis=0, return_counts=True)
+    return np.unique(unique[count == 1])
