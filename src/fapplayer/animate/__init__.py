@@ -6,33 +6,36 @@ Per frame, in this order:
    from the profile tables (fapplayer.mpeg4.profiles) and the frame's low-level values are
    *added* to them.
 2. Translation FAPs move their feature points by value x FAPU along the standard's direction,
-   with the depth anatomy adds (Animator._lip_depth: corners slide along the skin, protrusion
-   pushes the whole lip). Lids closing past each other and inner lips driven into each other
-   (or behind the teeth) stop where they meet.
+   with the depth anatomy adds (lips.lip_depth: corners slide along the skin; lips.Lips.push:
+   protrusion pushes the whole lip). Lids closing past each other (lids.Lids.stop) and inner
+   lips driven into each other or behind the teeth (lips.Lips.stop) stop where they meet.
 3. The two-level DFFD (rig.py) moves the skin: first level the face's feature points plus
    lid-margin controls (which follow their lid FAP in proportion to the local opening, so a lid
    closes along its whole margin), second level skin samples per region (lips, jaw, lids, rest),
    grouped so regions stay apart; faces without regions get them derived from their feature
    points. The skull's vertices take none of it and the upper forehead fades out of it
    (anatomy.skull_factors, folded into the matrix).
-4. The jaw (anatomy.py): open_jaw turns the mandible about the hinge through the condyles
-   (placed in front of the ears) so that 2.1 drops by value x MNS; thrust and shift translate
-   it. The skin takes its share of that turn (a rotational blend, harmonic along the mesh from
-   the lower lip and chin to the cheeks and neck); lower teeth, gum and tongue ride rigidly.
-   The lower-lip FAPs act on top (they move the skin before the jaw turns it). A face with no
-   hinge translates its jaw as before, with one warning.
-5. Lid vertices slide round their eyeball (their distance from its horizontal axis kept) and
-   never sink into it (a gap of LID_GAP x radius; x and y kept).
-6. Eyeballs (every part of an eye's role) turn about the centre of the sphere fitted to the
-   eye's largest part (yaw then pitch), move forward by thrust (ES), and a part named "pupil"
-   grows by dilate x IRISD in diameter. Upper teeth stay with the skull. The tongue bends
-   (rigid.TongueBend) and rides on the jaw. Lashes follow the lid vertex they grow from.
-7. Head pitch/yaw/roll turn everything about feature point 7.1 (estimated when the face lacks
-   it), R = yaw . pitch . roll; the neck takes a share of the turn, from all of it at the jaw
-   line to none at its base, so it twists rather than swings.
+4. The jaw (jaw.py, its rules in anatomy.py): open_jaw turns the mandible about the hinge
+   through the condyles (placed in front of the ears) so that 2.1 drops by value x MNS; thrust
+   and shift translate it. The skin takes its share of that turn (a rotational blend, harmonic
+   along the mesh from the lower lip and chin to the cheeks and neck); lower teeth, gum and
+   tongue ride rigidly. The lower-lip FAPs act on top (they move the skin before the jaw turns
+   it). A face with no hinge translates its jaw as before, with one warning.
+5. Lid vertices (lids.py) slide round their eyeball (their distance from its horizontal axis
+   kept) and never sink into it (a gap of LID_GAP x radius; x and y kept).
+6. Eyeballs (eyes.py: every part of an eye's role) turn about the centre of the sphere fitted
+   to the eye's largest part (yaw then pitch), move forward by thrust (ES), and a part named
+   "pupil" grows by dilate x IRISD in diameter. Upper teeth stay with the skull. The tongue
+   (tongue.py) bends (rigid.TongueBend) and rides on the jaw. Lashes (lashes.py) follow the
+   lid vertex they grow from.
+7. Head pitch/yaw/roll (head.py) turn everything about feature point 7.1 (estimated when the
+   face lacks it), R = yaw . pitch . roll; the neck takes a share of the turn, from all of it
+   at the jaw line to none at its base, so it twists rather than swings.
 
-Per-vertex work is set up once per face; a frame runs sparse products and compiled loops
-(kernels.py) only.
+Per-vertex work is set up once per face, each part in its own module (a class built once, a
+per-frame method; its state in dataclasses); `Animator` (animator.py) composes them in this
+order. FAPs are named by the standard's names (fap_numbers.py, from mpeg4's table). A frame runs
+sparse products and compiled loops (kernels.py) only.
 """
 from .animator import Animator, Pose
 

@@ -53,6 +53,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..face import FaceModel
+from ..geometry import smoothstep
+from ..meshgraph import triangle_edges, welded_graph
 
 HINGE_UP = 0.55  # share of the ear's front root (10.7 -> 10.9) at which the condyle sits
 HINGE_FORWARD = 0.15  # ES0 in front of the ear's root
@@ -68,12 +70,6 @@ NECK_BASE = 0.1  # share of the neck's height, from its base, that a head turn l
 TEMPLE_OUT = 0.1  # ES0 beyond the outer eye corners where the temples begin
 EAR_REACH = 0.35  # ES0 around an ear point that ear FAPs may move
 LID_FULL, LID_END, LID_SIDE = 1.2, 1.7, 0.7  # eyeball radii: the lid slide's reach
-
-
-def smoothstep(t: np.ndarray) -> np.ndarray:
-    """3t^2 - 2t^3 of t clipped to [0, 1]."""
-    t = np.clip(t, 0.0, 1.0)
-    return t * t * (3.0 - 2.0 * t)
 
 
 @dataclass
@@ -129,27 +125,11 @@ def jaw_hinge(face: FaceModel) -> tuple[JawHinge | None, str | None]:
     return JawHinge(0.5 * (left + right), np.array([1.0, 0.0, 0.0]), np.asarray(fp["2.1"], float)), None
 
 
-def welded_graph(face: FaceModel, parts: list[str], slices: dict[str, slice], rest: np.ndarray):
-    """(graph, weld): the edge graph of the deformed parts, vertices at one position merged
-    (sockets stitched to the skin), over weld ids; weld[i] is vertex i's id."""
-    from scipy.sparse import coo_matrix
-
-    _, weld = np.unique(rest, axis=0, return_inverse=True)
-    weld = weld.reshape(-1)
-    edges = []
-    for n in parts:
-        f = face.parts[n].faces + slices[n].start
-        edges.append(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]))
-    e = np.concatenate(edges) if edges else np.zeros((0, 2), int)
-    length = np.linalg.norm(rest[e[:, 0]] - rest[e[:, 1]], axis=1)
-    a, b = weld[e[:, 0]], weld[e[:, 1]]
-    keep = (a != b) & (length > 0)
-    a, b, w = a[keep], b[keep], 1.0 / length[keep]
-    n = int(weld.max()) + 1 if len(weld) else 0
-    g = coo_matrix((np.concatenate([w, w]), (np.concatenate([a, b]), np.concatenate([b, a]))), shape=(n, n)).tocsr()
-    g.data[:] = np.maximum(g.data, 0.0)
-    g.sum_duplicates()
-    return g, weld
+def skin_graph(face: FaceModel, parts: list[str], slices: dict[str, slice], rest: np.ndarray):
+    """(graph, weld): meshgraph.welded_graph of the deformed parts, concatenated in `rest`'s order
+    (sockets stitched to the skin are one surface)."""
+    edges = [triangle_edges(face.parts[n].faces + slices[n].start) for n in parts]
+    return welded_graph(rest, np.concatenate(edges) if edges else np.zeros((0, 2), int))
 
 
 def harmonic(graph, fixed: np.ndarray, values: np.ndarray) -> np.ndarray:

@@ -5,7 +5,7 @@ import numpy as np
 
 from ..face import FaceModel
 from ..geometry import farthest_points
-from .regions import boundary_vertices
+from ..meshgraph import boundary_vertices
 
 
 def nearest_index(points: np.ndarray, targets: np.ndarray) -> np.ndarray:

@@ -16,8 +16,7 @@ import numpy as np
 
 from ..mpeg4 import FAPS, N_FAPS
 from ..mpeg4.fapu import Fapu
-
-JAW_FAPS = (3, 14, 15)
+from .fap_numbers import JAW_FAPS
 
 #: Points the lower jaw carries: inner and outer lower lip, chin. The lip corners (2.4, 2.5,
 #: 8.3, 8.4) belong to both lips and have their own FAPs, so they stay with the skull; so do the

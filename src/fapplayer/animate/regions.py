@@ -93,10 +93,3 @@ def derive_regions(rest: np.ndarray, normals: np.ndarray, fp: dict[str, np.ndarr
         out[f"{side}_upper_eyelid"] = np.flatnonzero(zone & (y >= split) & (y < split + h_up))
         out[f"{side}_lower_eyelid"] = np.flatnonzero(zone & (y < split) & (y > split - 1.3 * irisd0))
     return {k: v for k, v in out.items() if len(v)}
-
-
-def boundary_vertices(faces: np.ndarray) -> np.ndarray:
-    """Vertices on a mesh border (an edge used by one triangle only)."""
-    edges = np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]), axis=1)
-    unique, count = np.unique(edges, axis=0, return_counts=True)
-    return np.unique(unique[count == 1])

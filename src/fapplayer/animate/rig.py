@@ -25,6 +25,8 @@ import numpy as np
 
 from .. import dffd
 from ..face import FaceModel
+from ..geometry import smoothstep
+from ..meshgraph import weld_ids
 from .anatomy import skull_factors
 from .controls import (MARGIN_MARK, clear_of, follower_controls, lid_margin_controls, lid_margins, mirror_points,
                        mirror_sample, nearest_index)
@@ -110,8 +112,61 @@ def _blend_bands(rest: np.ndarray, regions: dict[str, np.ndarray], control_verte
         near = np.flatnonzero(free & (d < width))
         if len(near):
             t = 1.0 - d[near] / width
-            bands.append(dffd.BlendBand(targets=near, shares=t * t * (3.0 - 2.0 * t), sources=sources))
+            bands.append(dffd.BlendBand(targets=near, shares=smoothstep(t), sources=sources))
     return bands
+
+
+def _claim_regions(face: FaceModel, names: list[str], slices: dict[str, slice], rest: np.ndarray,
+                   fp: dict[str, np.ndarray], eyes: dict[str, tuple[np.ndarray, float]]):
+    """(regions, derived, taken, welded): the face's regions (derived where it carries none),
+    each holding every copy of its welded vertices and no vertex another region claimed first
+    (REGIONS order); `taken` marks the claimed vertices; `welded(idx)` all copies of idx."""
+    regions: dict[str, np.ndarray] = {}
+    for n in names:
+        for r, idx in face.parts[n].regions.items():
+            if r in REGIONS and len(idx):
+                regions[r] = np.concatenate([regions.get(r, np.zeros(0, int)), slices[n].start + np.asarray(idx, int)])
+    derived = []
+    if any(r not in regions for r in REGIONS):
+        normals = np.concatenate([face.parts[n].vertex_normals() for n in names])
+        for r, idx in derive_regions(rest, normals, fp, face, eyes).items():
+            if r not in regions:
+                regions[r] = idx
+                derived.append(r)
+    # Vertices at one position (a seam split by material, a socket stitched on with its own copy
+    # of the border) are welded: each region takes all the copies of its vertices, so every copy
+    # gets the same DFFD weights and the seam cannot open.
+    weld = weld_ids(rest)
+
+    def welded(idx: np.ndarray) -> np.ndarray:
+        return np.flatnonzero(np.isin(weld, np.unique(weld[np.asarray(idx, int)])))
+
+    regions = {r: welded(idx) for r, idx in regions.items()}
+    # A vertex belongs to one region at most (the first in REGIONS order claims it).
+    taken = np.zeros(len(rest), bool)
+    for r in REGIONS:
+        if r in regions:
+            idx = np.unique(regions[r])
+            regions[r] = idx[~taken[idx]]
+            taken[regions[r]] = True
+    return regions, derived, taken, welded
+
+
+def _fold_skull(face: FaceModel, rig: Rig, rig_warnings: list[str]) -> None:
+    """The skull does not stretch and the upper forehead does not follow the brows: their rows of
+    the vertex matrix are scaled down once here (anatomy.skull_factors), so a frame pays nothing."""
+    factor, warning = skull_factors(face, rig.rest, rig.parts, rig.slices, rig.regions, list(rig.control_vertex.values()))
+    if warning:
+        rig_warnings.append(f"face {face.name!r}: {warning}")
+    if np.any(factor != 1.0):
+        from scipy.sparse import diags
+        d = rig.deformer
+        scaled = (diags(factor) @ d.vertex_matrix).tocsr()
+        scaled.eliminate_zeros()
+        scaled.sum_duplicates()
+        scaled.sort_indices()
+        rig.deformer = dffd.Deformer(d.rest, scaled, d.second_matrix)
+    rig.skull_factor = factor
 
 
 def build_rig(face: FaceModel, eyes: dict[str, tuple[np.ndarray, float]], cache: bool = True) -> Rig:
@@ -139,36 +194,7 @@ def build_rig(face: FaceModel, eyes: dict[str, tuple[np.ndarray, float]], cache:
     positions = np.array(positions, float).reshape(-1, 3)
     fp = dict(zip(control_ids, positions))
 
-    regions: dict[str, np.ndarray] = {}
-    for n in names:
-        for r, idx in face.parts[n].regions.items():
-            if r in REGIONS and len(idx):
-                regions[r] = np.concatenate([regions.get(r, np.zeros(0, int)), slices[n].start + np.asarray(idx, int)])
-    derived = []
-    if any(r not in regions for r in REGIONS):
-        normals = np.concatenate([face.parts[n].vertex_normals() for n in names])
-        for r, idx in derive_regions(rest, normals, fp, face, eyes).items():
-            if r not in regions:
-                regions[r] = idx
-                derived.append(r)
-    # Vertices at one position (a seam split by material, a socket stitched on with its own copy
-    # of the border) are welded: each region takes all the copies of its vertices, so every copy
-    # gets the same DFFD weights and the seam cannot open.
-    _, weld = np.unique(rest, axis=0, return_inverse=True)
-    weld = weld.reshape(-1)
-
-    def welded(idx: np.ndarray) -> np.ndarray:
-        return np.flatnonzero(np.isin(weld, np.unique(weld[np.asarray(idx, int)])))
-
-    regions = {r: welded(idx) for r, idx in regions.items()}
-    # A vertex belongs to one region at most (the first in REGIONS order claims it).
-    taken = np.zeros(len(rest), bool)
-    for r in REGIONS:
-        if r in regions:
-            idx = np.unique(regions[r])
-            regions[r] = idx[~taken[idx]]
-            taken[regions[r]] = True
-
+    regions, derived, taken, welded = _claim_regions(face, names, slices, rest, fp, eyes)
     gains = {}
     margins, rig_warnings = lid_margins(face, names, slices, rest, regions, welded)
     extra = lid_margin_controls(face, rest, regions, margins, fp, control_vertex, rig_warnings)
@@ -227,18 +253,5 @@ def build_rig(face: FaceModel, eyes: dict[str, tuple[np.ndarray, float]], cache:
     bands = _blend_bands(rest, regions, control_vertex, region_sources, taken, scale)
     rig.deformer = dffd.Deformer.build(rest, controls, second, lattice, second_groups=second_groups,
                                        vertex_groups=vertex_groups, blend_bands=bands, cache=cache)
-    # The skull does not stretch and the upper forehead does not follow the brows: their rows
-    # of the vertex matrix are scaled down once here (anatomy.skull_factors), so a frame pays nothing.
-    factor, warning = skull_factors(face, rest, names, slices, regions, list(control_vertex.values()))
-    if warning:
-        rig_warnings.append(f"face {face.name!r}: {warning}")
-    if np.any(factor != 1.0):
-        from scipy.sparse import diags
-        d = rig.deformer
-        scaled = (diags(factor) @ d.vertex_matrix).tocsr()
-        scaled.eliminate_zeros()
-        scaled.sum_duplicates()
-        scaled.sort_indices()
-        rig.deformer = dffd.Deformer(d.rest, scaled, d.second_matrix)
-    rig.skull_factor = factor
+    _fold_skull(face, rig, rig_warnings)
     return rig

@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..geometry import smoothstep
+from ..meshgraph import components
 
 
 class TongueBend:
@@ -24,7 +26,7 @@ class TongueBend:
             # A tongue without a clear root/body/tip order: the tip point drives it all.
             z_body = z_root + 0.5 * (z_tip - z_root) if z_tip > z_root else z_root
         s = np.clip((v[:, 2] - z_body) / max(z_tip - z_body, 1e-12), 0.0, 1.0)
-        self.tip_weight = s * s * (3.0 - 2.0 * s)
+        self.tip_weight = smoothstep(s)
         behind = np.clip((v[:, 2] - z_root) / max(z_body - z_root, 1e-12), 0.0, 1.0)
         self.body_weight = np.where(v[:, 2] <= z_body, behind, 1.0 - self.tip_weight)
         self.mid_x = float(body[0])
@@ -44,14 +46,6 @@ class TongueBend:
         return out
 
 
-def _components(faces: np.ndarray, n: int) -> np.ndarray:
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-
-    e = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]]])
-    return connected_components(coo_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(n, n)), directed=False)[1]
-
-
 def bite_height(face) -> float:
     """The height (y) between the upper and lower teeth of a face.
 
@@ -68,7 +62,7 @@ def bite_height(face) -> float:
         return float(0.5 * (min(p.vertices[:, 1].min() for p in up) + max(p.vertices[:, 1].max() for p in lo)))
     heights = []
     for p in face.parts_with_role("teeth"):
-        label = _components(p.faces, len(p.vertices))
+        label = components(p.faces, len(p.vertices))
         heights.extend(np.bincount(label, p.vertices[:, 1]) / np.maximum(np.bincount(label), 1))
     heights = np.sort(heights)
     if len(heights) >= 2:
@@ -81,7 +75,7 @@ def bite_height(face) -> float:
 def lower_row(part, bite: float) -> np.ndarray:
     """Mask of the vertices of a "teeth" part that ride with the jaw: the pieces (connected
     components) whose mean height is below the bite; a piece spanning it is cut vertex by vertex."""
-    label = _components(part.faces, len(part.vertices))
+    label = components(part.faces, len(part.vertices))
     y = part.vertices[:, 1]
     mean = np.bincount(label, y) / np.maximum(np.bincount(label), 1)
     lo, hi = (np.full(label.max() + 1, np.inf), np.full(label.max() + 1, -np.inf))
