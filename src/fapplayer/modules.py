@@ -60,7 +60,7 @@ def imports_of(module: str) -> tuple[tuple[str, int, tuple[str, ...]], ...]:
                     found.append((sub, node.lineno, ()))
                 else:
                     names.append(alias.name)
-            if names or target not in {f[0] for f in found}:
+            if names or not node.names:
                 found.append((target, node.lineno, tuple(names)))
         elif isinstance(node, ast.Import):
             for alias in node.names:
