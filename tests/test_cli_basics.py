@@ -67,3 +67,22 @@ def test_fdp_without_face_is_one_error_for_play_and_batch(tmp_path, capsys):
                  ["batch", stream, "-o", tmp_path / "out", "--fdp", fdp]):
         assert "--fdp needs --face MESH" in cli_error(argv, capsys)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["head.fdp", "s.fap"]
+
+
+def test_help_and_info_load_neither_numba_nor_opengl(tmp_path):
+    """`fapplayer --help`, a command's --help and `info` start without the renderer's stack: the
+    parser and `info` import only what they use (numba alone took seconds to load)."""
+    from fapplayer.stream import FapStream, write_fap
+
+    import numpy as np
+
+    stream = tmp_path / "s.fap"
+    write_fap(FapStream.from_values(np.zeros((3, 68))), stream)
+    heavy = ("numba", "OpenGL", "pyrender", "scipy", "trimesh", "PIL")
+    for argv in (["--help"], ["play", "--help"], ["info", str(stream)], ["info", str(stream), "--json"]):
+        code = ("import sys\nfrom fapplayer.cli import main\ntry:\n    main(" + repr(argv) + ")\n"
+                "except SystemExit:\n    pass\n"
+                f"print(sorted(m for m in sys.modules if m.split('.')[0] in {heavy!r}))")
+        r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+        assert r.returncode == 0, r.stderr
+        assert r.stdout.strip().splitlines()[-1] == "[]", (argv, r.stdout[-300:])

@@ -6,7 +6,6 @@ built-in it matches, so that callers who know only Python's exceptions can catch
 from __future__ import annotations
 
 from os import PathLike
-from pathlib import Path
 
 
 class FapplayerError(Exception):
@@ -72,7 +71,8 @@ class PhoneFormatError(FapplayerError, ValueError):
 def read_input(path: str | PathLike, error: type[FapplayerError], kind: str) -> bytes:
     """The bytes of an input file; a missing file, a folder or a failed read raised as `error` (`kind`: what the file should be)."""
     try:
-        return Path(path).read_bytes()
+        with open(path, "rb") as fh:
+            return fh.read()
     except FileNotFoundError:
         raise error("no such file", path) from None
     except IsADirectoryError:

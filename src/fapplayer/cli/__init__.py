@@ -43,9 +43,10 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     with watch():
         try:
-            from .parser import build_parser
+            from .parser import build_parser, command_of
 
-            args = build_parser().parse_args(argv)
+            argv = sys.argv[1:] if argv is None else list(argv)
+            args = build_parser(command_of(argv)).parse_args(argv)
             with warnings.catch_warnings():
                 warnings.showwarning = _show_warning
                 _caches_said.clear()

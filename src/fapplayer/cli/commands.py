@@ -16,13 +16,13 @@ from .args import batch_items, face_from_args, face_inputs, parse_expression
 
 def info(args: argparse.Namespace) -> int:
     """fapplayer info STREAM [--json]."""
-    import json
-
     from ..mpeg4 import EXPRESSIONS, VISEMES
     from ..stream import read_fap
 
     info = read_fap(args.stream, clamp=args.clamp).summary()
     if args.json:
+        import json
+
         print(json.dumps(info, ensure_ascii=False))
         return 0
     frames = info["frames"]

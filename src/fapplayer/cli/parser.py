@@ -21,18 +21,13 @@ COMMANDS = {
 }
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser of every sub-command."""
-    parser = argparse.ArgumentParser(prog="fapplayer", description="Play and render MPEG-4 facial animation streams.")
-    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-
-    p = sub.add_parser("info", help=COMMANDS["info"])
+def _info_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("stream")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--clamp", action="store_true", help="report values as clamped into the standard ranges")
-    p.set_defaults(func=commands.info)
 
-    p = sub.add_parser("play", help=COMMANDS["play"])
+
+def _play_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("stream")
     p.add_argument("-o", "--output", required=True, metavar="OUT", help="OUT.mp4, OUT.gif or frames/%%05d.png")
     p.add_argument("--audio", metavar="WAV", help="sound track muxed as AAC (mp4 only)")
@@ -40,12 +35,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--fps", type=float, help="output frame rate (default: the stream's)")
     p.add_argument("--max-seconds", type=float, metavar="S",
                    help="longest video allowed (default: 10x the stream's frames at its frame rate, at least 60)")
-    p.set_defaults(func=commands.play)
 
-    p = sub.add_parser("batch", help=COMMANDS["batch"],
-                       description="Render many streams: one video per stream in OUTDIR, and OUTDIR/batch.json "
-                                   "with each item's status. Rerunning skips the items whose videos are complete. "
-                                   "Exit 1 when an item failed.")
+
+def _batch_arguments(p: argparse.ArgumentParser) -> None:
+    p.description = ("Render many streams: one video per stream in OUTDIR, and OUTDIR/batch.json with each "
+                     "item's status. Rerunning skips the items whose videos are complete. Exit 1 when an item failed.")
     p.add_argument("inputs", nargs="+", metavar="INPUT",
                    help=".fap files, folders, globs, or manifests (.csv, .jsonl: stream,audio,face,fdp,output,options)")
     p.add_argument("-o", "--output", required=True, metavar="OUTDIR", help="folder for the videos and batch.json")
@@ -58,9 +52,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--copy-back", action="store_true", help="with --scheduler: send the videos back to this "
                                                             "machine instead of workers writing into OUTDIR")
     p.add_argument("--force", action="store_true", help="render every item again, complete or not")
-    p.set_defaults(func=commands.batch)
 
-    p = sub.add_parser("sheet", help=COMMANDS["sheet"])
+
+def _sheet_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("-o", "--output", required=True, metavar="OUT.png")
     p.add_argument("--set", choices=("expressions", "visemes"), default="expressions", help="what to show (default expressions)")
     p.add_argument("--fap", type=int, metavar="N", help="sweep low-level FAP N instead (see --values)")
@@ -69,16 +63,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--frames", type=int, default=8, metavar="N", help="frames sampled from --stream (default 8)")
     p.add_argument("--columns", type=int, metavar="N", help="cells per row")
     add_render_arguments(p, default_size="200x240")
-    p.set_defaults(func=commands.sheet)
 
-    p = sub.add_parser("compare", help=COMMANDS["compare"])
+
+def _compare_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("a", metavar="A.png")
     p.add_argument("b", metavar="B.png")
     p.add_argument("--diff", metavar="D.png", help="write a difference heat-map")
     p.add_argument("--tolerance", metavar="SPEC", help="lowest scores accepted, e.g. psnr=30,ssim=0.95,patch=0.5 (these are the defaults)")
-    p.set_defaults(func=commands.compare)
 
-    p = sub.add_parser("fit", help=COMMANDS["fit"])
+
+def _fit_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("targets", nargs="?", help='JSON {"2.1": [x, y, z], ...} (or use the four photo options)')
     p.add_argument("-o", "--output", required=True, help="the fitted face: .glb, .gltf or .obj (+ .mtl, .png)")
     p.add_argument("--fdp-out", help="its JSON FDP (default: beside the output as STEM.fdp.json)")
@@ -90,9 +84,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--side-landmarks", help='JSON {"2.1": [u, v], ...}: pixels on the side photo')
     p.add_argument("--no-identity", action="store_true",
                    help="fit the built-in head by DFFD alone, without its identity modes")
-    p.set_defaults(func=commands.fit)
 
-    p = sub.add_parser("say", help=COMMANDS["say"])
+
+def _say_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("text", help='what to say (- reads it from standard input)')
     p.add_argument("-o", "--output", required=True, metavar="OUT", help="OUT.mp4, OUT.gif or frames/%%05d.png")
     p.add_argument("--voice", default="en-us", help="an eSpeak NG voice or language: en-us, en-gb, de, fr, zh... "
@@ -104,9 +98,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--fps", type=float, default=25.0, help="frame rate of the stream and the video (default 25)")
     p.add_argument("--fap", metavar="OUT.fap", help="keep the FAP stream")
     p.add_argument("--wav", metavar="OUT.wav", help="keep the speech audio")
-    p.set_defaults(func=commands.say)
 
-    p = sub.add_parser("visemes", help=COMMANDS["visemes"])
+
+def _visemes_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("timings", help="a .pho or .TextGrid file")
     p.add_argument("-o", "--output", required=True, metavar="OUT.fap")
     p.add_argument("--fps", type=float, default=25.0, help="frame rate (default 25)")
@@ -115,13 +109,33 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--tier", help="the TextGrid tier of phones (default: the one named phones, or the only one)")
     p.add_argument("--expression", metavar="NAME:INTENSITY", help="an expression held under the speech, e.g. joy:0.6")
     p.add_argument("--quiet", action="store_true", help="no summary line")
-    p.set_defaults(func=commands.visemes)
 
-    p = sub.add_parser("demo", help=COMMANDS["demo"])
+
+def _demo_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", default="renders", help="folder for demo.mp4 and expressions.png (default renders)")
     p.add_argument("--backend", choices=BACKEND_NAMES, help="offscreen GL (default $FAPPLAYER_BACKEND or egl)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.set_defaults(func=commands.demo)
+
+
+#: Each sub-command's arguments, added only for the command being run: building every
+#: sub-command's options took a fifth of `fapplayer info`'s own time.
+ARGUMENTS = {"info": _info_arguments, "play": _play_arguments, "batch": _batch_arguments, "sheet": _sheet_arguments,
+             "compare": _compare_arguments, "fit": _fit_arguments, "say": _say_arguments,
+             "visemes": _visemes_arguments, "demo": _demo_arguments}
+
+
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The argument parser of sub-command `command` (None: of all of them, as `fapplayer --help` lists them)."""
+    parser = argparse.ArgumentParser(prog="fapplayer", description="Play and render MPEG-4 facial animation streams.")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for name, help_line in COMMANDS.items():
+        if command is None or command == name:  # each sub-parser costs a millisecond to make
+            p = sub.add_parser(name, help=help_line)
+            ARGUMENTS[name](p)
+            p.set_defaults(func=getattr(commands, name))
     return parser
 
 
+def command_of(argv: list[str]) -> str | None:
+    """The sub-command `argv` names (its first word that is one), or None."""
+    return next((word for word in argv if word in COMMANDS), None)

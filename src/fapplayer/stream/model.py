@@ -80,7 +80,9 @@ class FapStream:
             if rows.any():
                 fields = {n: {"min": int(self.highlevel[n][rows].min()), "max": int(self.highlevel[n][rows].max())}
                           for n in names}
-                selected = np.union1d(self.highlevel[names[0]][rows], self.highlevel[names[2 if fap == 2 else 1]][rows])
+                # A set, not np.union1d: that loads numpy.ma, a tenth of `fapplayer info`'s start.
+                selected = sorted(set(self.highlevel[names[0]][rows].tolist())
+                                  | set(self.highlevel[names[2 if fap == 2 else 1]][rows].tolist()))
                 highlevel[key] = {"frames": int(rows.sum()), "selected": [int(v) for v in selected], "fields": fields}
         first_last = [int(self.frame_numbers[0]), int(self.frame_numbers[-1])] if self.n_frames else []
         return {
