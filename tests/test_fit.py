@@ -6,7 +6,7 @@ import pytest
 
 from fapplayer.errors import FaceFormatError, MissingFeaturePointsError
 from fapplayer.face import FaceModel, FacePart, FeaturePoint
-from fapplayer.fit import fit_face, read_targets, similarity
+from fapplayer.fit import SHAPE_BOUND, fit_face, fit_person, read_targets, shape_change, similarity
 from fapplayer.mpeg4 import Fapu
 
 # Where some feature points sit on a unit-ish head (x left, y up, z forward).
@@ -44,6 +44,16 @@ def head():
     return synthetic_head()
 
 
+def assert_landed(fit, targets, rtol=1e-9):
+    """Every target is reached exactly: as given, or as the mouth and eye rules moved it."""
+    for k, goal in targets.items():
+        assert k in fit.reached, (k, fit.short, fit.implausible)
+        scale = np.linalg.norm(goal)
+        assert np.linalg.norm(fit.face.feature_point(k) - fit.targets[k]) <= rtol * scale, k
+        if k not in fit.settled:
+            assert np.linalg.norm(fit.targets[k] - goal) <= rtol * scale, k
+
+
 def _normals(part: FacePart, vertices: np.ndarray) -> np.ndarray:
     tri = vertices[part.faces]
     return np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
@@ -63,17 +73,39 @@ def test_similarity_recovers_scale_rotation_translation():
 def test_targets_are_reached_exactly_and_the_fit_is_smooth(head):
     rng = np.random.default_rng(7)
     scale = np.abs(head.bounds()).max()
-    targets = {k: p.position * 1.2 + [5, -3, 2] + rng.normal(scale=0.03 * scale, size=3)
-               for k, p in head.feature_points.items()}
-    fitted = fit_face(head, targets)
-    for k, goal in targets.items():
-        assert np.linalg.norm(fitted.feature_point(k) - goal) <= 1e-9 * np.linalg.norm(goal), k
+    # Points that must move together (lips that touch, an eye's lids) share their noise: fit keeps
+    # them together, so only then can they land exactly.
+    together = {"2.3": "2.2", "3.3": "3.1", "3.5": "3.1"}
+    noise = {k: rng.normal(scale=0.01 * scale, size=3) for k in head.feature_points}
+    targets = {k: p.position * 1.2 + [5, -3, 2] + noise[together.get(k, k)] for k, p in head.feature_points.items()}
+    fit = fit_person(head, targets)
+    fitted = fit.face
+    assert_landed(fit, targets)
+    assert set(fit.settled) <= {"2.2", "2.3", "3.1", "3.3", "3.5"}
+    assert fit.shape_change <= SHAPE_BOUND
+    for k in targets:
         np.testing.assert_array_equal(fitted.feature_point(k), fitted.parts["skin"].vertices[head.feature_points[k].vertex])
     before = _normals(head.parts["skin"], head.parts["skin"].vertices)
     after = _normals(head.parts["skin"], fitted.parts["skin"].vertices)
     assert np.all(np.einsum("ij,ij->i", before, after) > 0), "a skin triangle flipped"
     assert fitted.parts["skin"].vertices.shape == head.parts["skin"].vertices.shape
     assert not np.allclose(fitted.parts["eye_left"].vertices, head.parts["eye_left"].vertices)  # the whole head moves
+
+
+def test_lips_stay_closed_and_eyes_round(head):
+    targets = {k: p.position for k, p in head.feature_points.items()}
+    targets["2.3"] = targets["2.3"] + [0, -8, 0]  # the lower lip pulled down: an open mouth
+    targets["3.1"] = targets["3.1"] + [0, 2, 0]  # the upper lid pulled up alone
+    fit = fit_person(head, targets)
+    fitted = fit.face
+    gap = lambda f, up: (f.feature_point("2.2") - f.feature_point("2.3")) @ up  # noqa: E731
+    # both lips moved down (in the fitted face's frame): the mouth is still closed
+    assert gap(fitted, fit.rotation[:, 1]) / fit.scale == pytest.approx(gap(head, [0, 1, 0]), abs=1e-9)
+    assert fitted.feature_point("2.3")[1] < fit.scale * head.feature_point("2.3")[1] - 1  # but they did move
+    eye = ["3.1", "3.3", "3.5"]
+    s, r, t = similarity(np.array([head.feature_point(k) for k in eye]), np.array([fitted.feature_point(k) for k in eye]))
+    np.testing.assert_allclose(s * np.array([head.feature_point(k) for k in eye]) @ r.T + t,
+                               [fitted.feature_point(k) for k in eye], atol=1e-9)  # a similar eye
 
 
 def test_fitting_to_its_own_points_changes_nothing(head):
@@ -128,9 +160,15 @@ def _warp(face):
 def test_the_generic_head_fits_exactly_and_smoothly(generic):
     warp = _warp(generic)
     targets = {k: warp(p.position) for k, p in generic.feature_points.items()}
-    fitted = fit_face(generic, targets)
-    worst = max(np.linalg.norm(fitted.feature_point(k) - v) / np.linalg.norm(v) for k, v in targets.items())
-    assert worst <= 1e-9
+    fit = fit_person(generic, targets)
+    fitted = fit.face
+    assert_landed(fit, {k: v for k, v in targets.items() if k not in fit.short})
+    assert not fit.implausible and fit.shape_change <= SHAPE_BOUND
+    for name, part in generic.parts.items():
+        if part.role == "skin":
+            change = shape_change(fit.scale * part.vertices @ fit.rotation.T + fit.translation,
+                                  fitted.parts[name].vertices, part.faces)
+            assert np.nanmax(change) <= SHAPE_BOUND, name
     for name, part in generic.parts.items():
         if part.role == "skin":
             flips = np.einsum("ij,ij->i", _normals(part, part.vertices), _normals(part, fitted.parts[name].vertices)) <= 0
@@ -161,9 +199,9 @@ def test_song_fits_with_its_shared_vertices_and_many_parts():
     assert song.feature_points["2.4"].vertex == song.feature_points["8.3"].vertex  # one control for both
     warp = _warp(song)
     targets = {k: warp(p.position) for k, p in song.feature_points.items()}
-    fitted = fit_face(song, targets)
-    for k, goal in targets.items():
-        assert np.linalg.norm(fitted.feature_point(k) - goal) <= 1e-9 * np.linalg.norm(goal), k
+    fit = fit_person(song, targets)
+    fitted = fit.face
+    assert_landed(fit, {k: v for k, v in targets.items() if k not in fit.short})
     for name, part in song.parts.items():
         before = _normals(part, part.vertices)
         solid = np.linalg.norm(before, axis=1) > 1e-9  # Song has a few zero-area triangles at the ears

@@ -11,6 +11,7 @@ from test_fit_photos import landmarks  # the same synthetic person
 
 from fapplayer.cli import main
 from fapplayer.face import load_face, write_face
+from fapplayer.fit import fit_face
 
 
 @pytest.fixture(scope="module")
@@ -37,8 +38,10 @@ def test_fit_writes_a_face_load_face_reads_back(tmp_path, saved_head, suffix, ca
     face = load_face(out)  # finds fitted.fdp.json beside it
     assert set(face.feature_points) == set(targets)
     tolerance = 1e-9 if suffix == ".obj" else 1e-6  # glTF stores positions as float32
+    expected = fit_face(load_face(mesh, fdp), targets)  # what the fit makes, read back as it was written
     for k, goal in targets.items():
-        assert np.linalg.norm(face.feature_point(k) - goal) <= tolerance * np.linalg.norm(goal), k
+        assert np.linalg.norm(face.feature_point(k) - goal) <= 0.01 * np.linalg.norm(goal), k
+        assert np.linalg.norm(face.feature_point(k) - expected.feature_point(k)) <= tolerance * np.linalg.norm(goal), k
     assert {k: p.role for k, p in face.parts.items()} == {k: p.role for k, p in head.parts.items()}
     skin = face.parts["skin"]
     lip = skin.vertices[skin.regions["upper_lip"]]

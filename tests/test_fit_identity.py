@@ -3,9 +3,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from test_fit import assert_landed
 
 from fapplayer.geometry import rotation
-from fapplayer.fit import fit_face, fit_identity
+from fapplayer.fit import fit_face, fit_identity, fit_person
 
 
 @pytest.fixture(scope="module")
@@ -40,9 +41,10 @@ def test_identity_fit_halves_the_whole_mesh_error_of_dffd_alone(head, modes, see
     truth = person(head, modes, seed)
     targets = {k: fp.position for k, fp in truth.feature_points.items()}
     plain = fit_face(head, targets)
-    shaped = fit_face(head, targets, modes=modes)
-    for k, goal in targets.items():  # DFFD takes the residual: the points still land exactly
-        np.testing.assert_allclose(shaped.feature_point(k), goal, atol=1e-9, err_msg=k)
+    fit = fit_person(head, targets, modes=modes)
+    shaped = fit.face
+    assert not fit.implausible and not fit.short  # a person of the modes is plausible
+    assert_landed(fit, targets)  # DFFD takes the residual: the points still land exactly
     assert rms(shaped, truth) <= 0.5 * rms(plain, truth)
 
 
@@ -56,6 +58,34 @@ def test_identity_fit_with_modes_it_does_not_hold(head, modes):
 
 def test_identity_weights_of_the_neutral_head_are_zero(head, modes):
     targets = {k: fp.position * 2.0 + 1.0 for k, fp in head.feature_points.items()}  # only size and place
-    w, shaped = fit_identity(head, targets, modes)
-    assert np.abs(w).max() < 1e-6
-    np.testing.assert_allclose(shaped.parts["skin"].vertices, head.parts["skin"].vertices, atol=1e-6)
+    fit = fit_identity(head, targets, modes)
+    assert np.abs(fit.weights).max() < 1e-6
+    assert fit.scale == pytest.approx(2.0)
+    np.testing.assert_allclose(fit.face.parts["skin"].vertices, head.parts["skin"].vertices, atol=1e-6)
+
+
+def test_song_feature_points_on_the_built_in_head_make_no_monster(head):
+    # Song's points read some feature points differently (2.10 lower, the cheek bones 5.3/5.4
+    # lower, the brows): fitted as they were, they gave a chin spike, crumpled eyes and lip colour
+    # on the nose. Now they are named, and no skin triangle changes shape beyond the bound.
+    from conftest import shared_path
+
+    from fapplayer.face import load_face
+    from fapplayer.fit import SHAPE_BOUND, ict_identity_modes_100, shape_change
+
+    song = load_face(shared_path("faces", "song", "song.WRL"), shared_path("faces", "song", "song.fdp"))
+    fit = fit_person(head, {k: fp.position for k, fp in song.feature_points.items()}, modes=ict_identity_modes_100())
+    assert {"2.10", "5.3", "5.4"} <= set(fit.implausible)
+    assert any("2.10" in w and "implausible" in w for w in fit.warnings)
+    assert fit.shape_change <= SHAPE_BOUND
+    shaped = fit.identity.face
+    for name, part in head.parts.items():
+        if part.role == "skin":
+            change = shape_change(fit.identity.align(shaped.parts[name].vertices), fit.face.parts[name].vertices,
+                                  part.faces)
+            assert np.nanmax(change) <= SHAPE_BOUND, name
+    assert np.abs(fit.identity.weights).max() < 4.5  # a plausible person: no weight far out in the prior's tail
+    # The mouth is closed: the inner lips keep their gap at rest, in the fitted face's frame.
+    gap = (fit.face.feature_point("2.2") - fit.face.feature_point("2.3")) @ fit.rotation[:, 1] / fit.scale
+    rest = (shaped.feature_point("2.2") - shaped.feature_point("2.3"))[1]
+    assert gap == pytest.approx(rest, abs=1e-6)

@@ -1,5 +1,8 @@
 """Personalisation (DESIGN §1.3): a face reshaped to a person's feature points, measured in 3D or
 on a front and a side photo, and textured from the photos."""
-from .fit import fit_face, fit_identity, read_targets, similarity
+from .align import similarity
+from .fit import SHAPE_BOUND, Fit, fit_face, fit_person, read_targets, shape_change
+from .identity import IdentityFit, fit_identity, ict_identity_modes_100
 
-__all__ = ["fit_face", "fit_identity", "read_targets", "similarity"]
+__all__ = ["SHAPE_BOUND", "Fit", "IdentityFit", "fit_face", "fit_identity", "fit_person", "ict_identity_modes_100",
+           "read_targets", "shape_change", "similarity"]

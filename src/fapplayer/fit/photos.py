@@ -25,7 +25,7 @@ import numpy as np
 from ..errors import FaceFormatError, MissingFeaturePointsError
 from ..face.fdpjson import read_point_json
 from ..face.model import FaceModel, FacePart
-from .fit import similarity
+from .align import similarity
 
 
 @dataclass(frozen=True)
