@@ -36,7 +36,8 @@ from ..errors import FaceFormatError, MissingFeaturePointsError
 from ..face.fdpjson import MAX_COORDINATE, coordinates, read_point_json
 from ..face.model import FaceModel
 from .align import similarity
-from .identity import NOISE, IdentityFit, fit_identity, solve_identity
+from . import identity as _identity_module  # noqa: F401  (NOISE read at call time)
+from .identity import IdentityFit, fit_identity, solve_identity
 
 #: The largest change of shape DFFD may give a skin triangle (larger over smaller stretch).
 SHAPE_BOUND = 1.5
@@ -88,8 +89,8 @@ def parse_targets(face: FaceModel, targets: Mapping[str, object], measured: Mapp
             f"fitting needs at least 3 targets on feature points the face defines, found {len(ids)}"
             + (f" (the face has none of {', '.join(skipped)})" if skipped else ""))
     points, masks = np.array(points), np.array(masks)
-    spread = np.where(masks, points, np.nan)
-    if not np.nan_to_num(np.nanmax(spread, axis=0) - np.nanmin(spread, axis=0)).any():
+    extent = [np.ptp(points[masks[:, axis], axis]) if masks[:, axis].any() else 0.0 for axis in range(3)]
+    if not np.any(extent):
         # No size or orientation to align to: the similarity's scale would be 0 and its inverse infinite.
         x, y, z = points[0]
         raise FaceFormatError(f"expected targets spread over a face, found all {len(ids)} at one point ({x:g}, {y:g}, {z:g})")
@@ -198,7 +199,7 @@ def _settle_residual(ids: list[str], predicted: np.ndarray, residual: np.ndarray
 
 def fit_person(face: FaceModel, targets: Mapping[str, object], *, name: str | None = None,
                modes: Mapping[str, np.ndarray] | None = None, measured: Mapping[str, object] | None = None,
-               noise: float = NOISE, bound: float = SHAPE_BOUND, lattice_margin: float = 0.5) -> Fit:
+               noise: float | None = None, bound: float = SHAPE_BOUND, lattice_margin: float = 0.5) -> Fit:
     """`face` fitted to `targets` ({"2.1": (x, y, z), ...}, any subset of its points; `measured`
     says which axes of each are measured, default all): identity, then DFFD on the residual."""
     from ..dffd import bounding_lattice, sibson_coordinates
@@ -212,7 +213,8 @@ def fit_person(face: FaceModel, targets: Mapping[str, object], *, name: str | No
     else:
         shaped = face
         rest = np.array([face.feature_point(k) for k in ids])
-        _, s, rot, t, _ = solve_identity(rest, np.zeros((len(ids), 3, 0)), goal, mask, noise * eye_separation(face))
+        sigma0 = (_identity_module.NOISE if noise is None else noise) * eye_separation(face)
+        _, s, rot, t, _ = solve_identity(rest, np.zeros((len(ids), 3, 0)), goal, mask, sigma0)
 
     def align(p):
         return s * np.asarray(p, float) @ rot.T + t

@@ -134,7 +134,7 @@ def solve_identity(rest: np.ndarray, basis: np.ndarray, goal: np.ndarray, measur
 
 
 def fit_identity(face: FaceModel, targets: Mapping[str, object], modes: Mapping[str, np.ndarray], *,
-                 measured: Mapping[str, object] | None = None, noise: float = NOISE) -> IdentityFit:
+                 measured: Mapping[str, object] | None = None, noise: float | None = None) -> IdentityFit:
     """The identity (weights of `modes`, part -> (K, n, 3)) and pose that best explain `targets`.
 
     `measured` says, per feature point, which of its target's x, y, z are measured (default: all).
@@ -148,7 +148,7 @@ def fit_identity(face: FaceModel, targets: Mapping[str, object], modes: Mapping[
     fps = [face.feature_points[ids[i]] for i in on_vertex]
     rest = np.array([fp.position for fp in fps])
     basis = np.stack([modes[fp.part][:, fp.vertex] for fp in fps], axis=0).transpose(0, 2, 1).astype(float)
-    sigma0 = noise * eye_separation(face)
+    sigma0 = (NOISE if noise is None else noise) * eye_separation(face)
     w, s, rot, t, rho = solve_identity(rest, basis, goal[on_vertex], mask[on_vertex], sigma0)
     vertices = {name: part.vertices + np.tensordot(w, modes[name], axes=1) for name, part in face.parts.items()
                 if name in modes}

@@ -256,3 +256,88 @@ def photo_texture(face: FaceModel, pair: PhotoPair, front_image, side_image, *, 
         texture = Image.fromarray(np.clip(np.round(atlas), 0, 255).astype(np.uint8), "RGB")
         parts[name] = replace(part, uv=uv, uv_faces=uv_faces, texture=texture, regions=dict(part.regions))
     return replace(face, parts=parts, warnings=list(face.warnings))
+
+
+@dataclass
+class PhotoFit:
+    """A head fitted to photos: the face (in the generic face's units and pose), how it projects
+    into the photos, the fit's report, and which points came from where."""
+
+    face: FaceModel
+    pair: PhotoPair
+    fit: object  # fit.Fit
+    measured: dict[str, str]  # point -> "front", "side" or "front+side"
+    from_prior: list[str]  # points of the face no photo measured: where the identity put them
+    warnings: list[str]
+
+
+def photo_observations(front: Mapping[str, np.ndarray], side: Mapping[str, np.ndarray] | None = None,
+                       *, facing: float | None = None) -> tuple[dict, dict, tuple[float, float, float], list[str]]:
+    """(targets, measured, (a, b, sign), warnings) in front-pixel space q = (u, -v, depth) from
+    front (x, y) and side (z, y) landmarks; a coordinate no photo measures is left to the fit.
+
+    The side photo is brought to the front's scale by its points marked on both (side v = a front
+    v + b); its u, over a, is the depth, with `sign` +1 when the face looks towards +u on it
+    (given as `facing`, or, unknown, the way that makes the nose stand forward of the eyes).
+    """
+    side = dict(side or {})
+    warnings: list[str] = []
+    a, b, sign = 1.0, 0.0, 1.0
+    if side:
+        shared = [k for k in front if k in side]
+        if len(shared) < 2 or np.ptp([front[k][1] for k in shared]) == 0:
+            raise MissingFeaturePointsError(
+                "the front and side landmarks need at least 2 points in common, at different heights, to be "
+                f"scaled to one another (found {len(shared)} in common)")
+        a, b = np.polyfit([front[k][1] for k in shared], [side[k][1] for k in shared], 1)
+        if a <= 0:
+            raise FaceFormatError("the side photo's landmarks run upside down relative to the front photo's")
+        if facing is not None:
+            sign = 1.0 if facing > 0 else -1.0
+        elif "9.3" in side and any(k in side for k in ("3.5", "3.6", "3.7", "3.8", "10.1", "10.2")):
+            back = [side[k][0] for k in ("3.5", "3.6", "3.7", "3.8", "10.1", "10.2") if k in side]
+            sign = 1.0 if side["9.3"][0] > np.mean(back) else -1.0
+    targets, measured = {}, {}
+    for k in dict.fromkeys([*front, *side]):
+        x = y = z = 0.0
+        mask = [False, False, False]
+        if k in front:
+            x, y = front[k][0], -front[k][1]
+            mask[0] = mask[1] = True
+        if k in side:
+            z = sign * side[k][0] / a
+            mask[2] = True
+            if k not in front:
+                y, mask[1] = -(side[k][1] - b) / a, True
+        targets[k] = np.array([x, y, z], float)
+        measured[k] = np.array(mask)
+    return targets, measured, (float(a), float(b), sign), warnings
+
+
+def fit_photos(face: FaceModel, front: Mapping[str, np.ndarray], side: Mapping[str, np.ndarray] | None = None, *,
+               modes: Mapping[str, np.ndarray] | None = None, facing: float | None = None,
+               name: str | None = None) -> PhotoFit:
+    """`face` fitted to landmarks on a front photo and, if given, a side photo (pixels)."""
+    from .fit import fit_person
+
+    targets, measured, (a, b, sign), warnings = photo_observations(front, side, facing=facing)
+    known = {k: v for k, v in targets.items() if k in face.feature_points}
+    unknown = sorted(set(targets) - set(known))
+    if unknown:
+        warnings.append(f"landmarks for feature points the face does not define, ignored: {', '.join(unknown)}")
+    fit = fit_person(face, known, modes=modes, measured={k: measured[k] for k in known}, name=name)
+    # Back from pixel space to the face's own units and pose: q = s R p + t.
+    s, rot, t = fit.scale, fit.rotation, fit.translation
+
+    def home(q):
+        return (np.asarray(q, float) - t) @ rot / s
+
+    fitted = fit.face
+    vertices = {k: home(p.vertices) for k, p in fitted.parts.items()}
+    positions = {k: home(fp.position) for k, fp in fitted.feature_points.items() if fp.part is None}
+    placed = fitted.deformed(vertices, positions, name=fitted.name)
+    placed.warnings = list(fitted.warnings)
+    pair = PhotoPair(1.0 / s, rot.T, -rot.T @ t / s, a, b, sign)
+    where = {k: "+".join(n for n, m in (("front", k in front), ("side", k in (side or {}))) if m) for k in known}
+    prior = sorted(k for k in face.feature_points if k not in known)
+    return PhotoFit(placed, pair, fit, where, prior, warnings + fit.warnings)
