@@ -28,6 +28,9 @@ from ..face.model import FaceModel, FacePart
 from .align import similarity
 
 
+FALLBACK_WEIGHT = 0.05  # the head's own albedo against a photo's full weight of 1
+
+
 @dataclass(frozen=True)
 class PhotoPair:
     """How face-frame points project into the two photos (pixels, origin top-left, v down)."""
@@ -212,11 +215,36 @@ def _sample(image: np.ndarray, uv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return colours, inside
 
 
-def photo_texture(face: FaceModel, pair: PhotoPair, front_image, side_image, *, size: tuple[int, int] = (1024, 512)
-                  ) -> FaceModel:
-    """`face` with each skin part (the mouth cavity aside) textured from the two photos."""
+def feathered(mask: np.ndarray | None, feather: float) -> np.ndarray | None:
+    """A mask's weight: 0 outside, rising to 1 over `feather` pixels inside (no hard edge to show)."""
+    if mask is None:
+        return None
+    from scipy.ndimage import distance_transform_edt
+
+    return np.clip(distance_transform_edt(mask) / max(feather, 1e-9), 0.0, 1.0)
+
+
+def hull_mask(points: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
+    """(h, w) bool: the convex hull of pixel points (n, 2), e.g. the face mesh's 468."""
+    from skimage.draw import polygon
+    from scipy.spatial import ConvexHull
+
+    hull = np.asarray(points, float)[ConvexHull(points).vertices]
+    mask = np.zeros(shape, bool)
+    rr, cc = polygon(hull[:, 1], hull[:, 0], shape)
+    mask[rr, cc] = True
+    return mask
+
+
+def photo_texture(face: FaceModel, pair: PhotoPair, front_image, side_image, *, size: tuple[int, int] = (1024, 512),
+                  front_mask: np.ndarray | None = None, side_mask: np.ndarray | None = None) -> FaceModel:
+    """`face` with each skin part (the mouth cavity aside) textured from the two photos (the side one may be None)."""
     front = np.asarray(front_image.convert("RGB"), float)
-    side = np.asarray(side_image.convert("RGB"), float)
+    # Only face pixels: each photo's samples are weighted by its mask (the face mesh's hull on the
+    # front, the silhouette on the side), feathered over 3 % of the photo's size.
+    front_weight = feathered(front_mask, 0.03 * max(front.shape[:2]))
+    side = None if side_image is None else np.asarray(side_image.convert("RGB"), float)
+    side_weight = None if side is None else feathered(side_mask, 0.03 * max(side.shape[:2]))
     width, height = size
     parts = dict(face.parts)
     for name, part in face.parts.items():
@@ -239,14 +267,34 @@ def photo_texture(face: FaceModel, pair: PhotoPair, front_image, side_image, *, 
         normals = (part.vertex_normals()[corners] * b).sum(axis=1)
         normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-300)
         front_rgb, front_ok = _sample(front, pair.front(points))
-        side_rgb, side_ok = _sample(side, pair.side(points))
+        if side is None:  # a front photo only: what it does not see keeps the part's own colour
+            side_rgb, side_ok = np.zeros_like(front_rgb), np.zeros(len(points), bool)
+        else:
+            side_rgb, side_ok = _sample(side, pair.side(points))
+        if front_weight is not None:
+            front_ok = front_ok * _sample(front_weight[:, :, None].repeat(3, axis=2), pair.front(points))[0][:, 0]
+        if side is not None and side_weight is not None:
+            side_ok = side_ok * _sample(side_weight[:, :, None].repeat(3, axis=2), pair.side(points))[0][:, 0]
         w_front = np.clip(normals[:, 2], 0, None) ** 2 * front_ok
         w_side = (1 - np.clip(normals[:, 2], 0, None) ** 2) * side_ok
+        # Where no photo sees the head: the part's own albedo (its texture, or its colour), brought
+        # to the photos' colour by one gain a channel measured where the photos do see it; it
+        # enters the blend with a small constant weight, so photo and albedo meet without an edge.
+        fallback = np.tile(np.asarray(part.color[:3], float) * 255, (len(points), 1))
+        if part.texture is not None and part.uv is not None:
+            old_uv_faces = part.uv_faces if part.uv_faces is not None else part.faces
+            old_uv = (np.asarray(part.uv, float)[old_uv_faces[tri_of[hit]]] * b).sum(axis=1)
+            albedo = np.asarray(part.texture.convert("RGB"), float)
+            th, tw = albedo.shape[:2]
+            fallback, _ = _sample(albedo, np.stack([old_uv[:, 0] * tw, (1 - old_uv[:, 1]) * th], axis=1))
         total = w_front + w_side
-        fallback = np.asarray(part.color[:3]) * 255
-        blend = np.where(total[:, None] > 1e-9,
-                         (w_front[:, None] * front_rgb + w_side[:, None] * side_rgb) / np.maximum(total, 1e-9)[:, None],
-                         fallback)
+        seen = total > 0.5
+        if seen.sum() > 10:
+            photo = (w_front[seen, None] * front_rgb[seen] + w_side[seen, None] * side_rgb[seen]) / total[seen, None]
+            fallback = fallback * (photo.mean(axis=0) / np.maximum(fallback[seen].mean(axis=0), 1e-6))
+        w_albedo = FALLBACK_WEIGHT
+        blend = (w_front[:, None] * front_rgb + w_side[:, None] * side_rgb + w_albedo * fallback) / \
+            (total + w_albedo)[:, None]
         atlas = np.zeros((height, width, 3))
         atlas[hit] = blend
         # texels no triangle covers take their nearest covered neighbour, so filtering at
@@ -294,9 +342,10 @@ def photo_observations(front: Mapping[str, np.ndarray], side: Mapping[str, np.nd
             raise FaceFormatError("the side photo's landmarks run upside down relative to the front photo's")
         if facing is not None:
             sign = 1.0 if facing > 0 else -1.0
-        elif "9.3" in side and any(k in side for k in ("3.5", "3.6", "3.7", "3.8", "10.1", "10.2")):
-            back = [side[k][0] for k in ("3.5", "3.6", "3.7", "3.8", "10.1", "10.2") if k in side]
-            sign = 1.0 if side["9.3"][0] > np.mean(back) else -1.0
+        else:  # the nose stands forward of the eyes, the ears and the top and back of the skull
+            behind = [side[k][0] for k in ("3.5", "3.6", "3.7", "3.8", "10.1", "10.2", "11.4", "11.6") if k in side]
+            if "9.3" in side and behind:
+                sign = 1.0 if side["9.3"][0] > np.mean(behind) else -1.0
     targets, measured = {}, {}
     for k in dict.fromkeys([*front, *side]):
         x = y = z = 0.0
