@@ -85,8 +85,9 @@ def test_fit_the_built_in_head(tmp_path):
 
 
 @pytest.mark.parametrize("extra, message", [
-    ([], "either TARGETS.json or the two photos"),
-    (["--front", "a.png"], "go together"),
+    ([], "either TARGETS.json or --front PHOTO"),
+    (["--side", "a.png"], "--side needs --front"),
+    (["--front", "a.png"], "photo not found"),
     (["nope.json"], "cannot read the targets file"),
 ])
 def test_fit_errors_are_one_line(tmp_path, capsys, extra, message):
@@ -106,3 +107,88 @@ def test_targets_all_at_one_point_are_one_error_naming_the_file(tmp_path, capsys
     err = cli_error(["fit", targets, "-o", tmp_path / "x.obj"], capsys)
     assert f"{targets}: expected targets spread over a face, found all 84 at one point (1, 2, 3)" in err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["t.json"]
+
+
+def _litert():
+    try:
+        import ai_edge_litert  # noqa: F401
+    except ImportError:
+        pytest.skip("the photos extra (ai-edge-litert) is not installed: pip install 'fapplayer[photos]'")
+
+
+def _astronaut(tmp_path, two=False):
+    from skimage import data
+
+    image = data.astronaut()
+    if two:  # two faces side by side, each big enough for the detector
+        face = image[10:250, 130:370]
+        image = np.concatenate([face, face], axis=1)
+    path = tmp_path / ("two.png" if two else "astronaut.png")
+    Image.fromarray(image).save(path)
+    return path
+
+
+def test_fit_finds_the_points_on_a_front_photo_and_writes_them(tmp_path, capsys):
+    _litert()
+    photo = _astronaut(tmp_path)
+    out = tmp_path / "me.glb"
+    assert main(["fit", "--front", str(photo), "-o", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "front photo: 45 points found" in printed and "from the identity prior" in printed
+    found = json.loads((tmp_path / "me.front.json").read_text())
+    assert set(found["landmarks"]) >= {"3.5", "3.6", "9.3", "8.3", "8.4"} and found["score"] > 0.5
+    face = load_face(out)
+    assert face.parts["skin"].texture is not None
+    # given back as an override, the same points give the same head, and the file is not rewritten
+    again = tmp_path / "again.glb"
+    assert main(["fit", "--front", str(photo), "--front-landmarks", str(tmp_path / "me.front.json"),
+                 "-o", str(again)]) == 0
+    assert not (tmp_path / "again.front.json").exists()
+    np.testing.assert_allclose(load_face(again).feature_point("9.3"), face.feature_point("9.3"), atol=1e-3)
+
+
+@pytest.mark.parametrize("what, message", [("blank", "found no face"), ("two", "expected one face, found 2")])
+def test_a_photo_without_one_face_is_one_error_line(tmp_path, capsys, what, message):
+    _litert()
+    if what == "blank":
+        photo = tmp_path / "blank.png"
+        Image.new("RGB", (320, 240), (90, 120, 160)).save(photo)
+    else:
+        photo = _astronaut(tmp_path, two=True)
+    assert main(["fit", "--front", str(photo), "-o", str(tmp_path / "x.glb")]) == 2
+    err = capsys.readouterr().err
+    assert message in err and str(photo) in err and err.count("\n") == 1
+    assert not (tmp_path / "x.glb").exists() and not (tmp_path / "x.front.json").exists()
+
+
+def test_a_turned_face_is_refused(tmp_path, capsys):
+    _litert()
+    from skimage import data
+
+    photo = tmp_path / "camera.png"
+    Image.fromarray(data.camera()).convert("RGB").save(photo)  # a face at about 70 degrees
+    assert main(["fit", "--front", str(photo), "-o", str(tmp_path / "x.glb")]) == 2
+    err = capsys.readouterr().err
+    assert ("turned about" in err or "found no face" in err) and err.count("\n") == 1
+
+
+def test_without_the_extra_fit_says_what_to_install(tmp_path, capsys, monkeypatch):
+    import builtins
+
+    from fapplayer.fit import landmarks
+
+    real_import = builtins.__import__
+
+    def no_litert(name, *args, **kwargs):
+        if name.startswith("ai_edge_litert"):
+            raise ImportError(name)
+        return real_import(name, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "__import__", no_litert)
+    landmarks.default_landmarker.cache_clear()
+    photo = tmp_path / "p.png"
+    Image.new("RGB", (64, 64)).save(photo)
+    assert main(["fit", "--front", str(photo), "-o", str(tmp_path / "x.glb")]) == 2
+    err = capsys.readouterr().err
+    assert "pip install 'fapplayer[photos]'" in err and err.count("\n") == 1
+    landmarks.default_landmarker.cache_clear()

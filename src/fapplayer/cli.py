@@ -299,51 +299,131 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 
 
 def _cmd_fit(args: argparse.Namespace) -> int:
-    """fapplayer fit TARGETS -o OUT."""
+    """fapplayer fit TARGETS -o OUT, or fapplayer fit --front F [--side S] -o OUT."""
+    import json
+    from pathlib import Path
+
     from .face import default_face, load_face, write_face
     from .face.export import face_files
-    from .fit import fit_face, photos, read_targets
-    from .output.files import check_outputs
+    from .fit import fit_person, photos, read_targets
+    from .output.files import check_outputs, write_text
 
+    output = Path(args.output)
+    stem = output.with_name(output.stem)
+    # The points found on a photo are written beside the output, to be corrected and given back
+    # with --front-landmarks / --side-landmarks; points given that way are not written again.
+    found_files = {}
+    if args.front and not args.front_landmarks:
+        found_files["the front photo's points"] = Path(f"{stem}.front.json")
+    if args.side and not args.side_landmarks:
+        found_files["the side photo's points"] = Path(f"{stem}.side.json")
     outputs = {("-o" if what == "the mesh" else "--fdp-out" if what == "the FDP" else what): path
                for what, path in face_files(args.output, args.fdp_out).items()}
-    check_outputs(outputs, {"TARGETS": args.targets, "--front": args.front, "--side": args.side,
-                            "--front-landmarks": args.front_landmarks, "--side-landmarks": args.side_landmarks,
-                            **face_inputs(args.face, args.fdp)})
-
-    photo_args = (args.front, args.front_landmarks, args.side, args.side_landmarks)
-    if any(photo_args) and not all(photo_args):
-        raise FapplayerError("--front, --front-landmarks, --side and --side-landmarks go together")
-    if (args.targets is None) == (not any(photo_args)):
-        raise FapplayerError("give either TARGETS.json or the two photos with their landmarks, not both")
+    check_outputs({**outputs, **found_files},
+                  {"TARGETS": args.targets, "--front": args.front, "--side": args.side,
+                   "--front-landmarks": args.front_landmarks, "--side-landmarks": args.side_landmarks,
+                   **face_inputs(args.face, args.fdp)})
+    if args.front_landmarks and not args.front:
+        raise FapplayerError("--front-landmarks needs --front (the photo they are on)")
+    if args.side_landmarks and not args.side:
+        raise FapplayerError("--side-landmarks needs --side (the photo they are on)")
+    if args.side and not args.front:
+        raise FapplayerError("--side needs --front: the front photo gives x and y, the side only adds depth")
+    if (args.targets is None) == (args.front is None):
+        raise FapplayerError("give either TARGETS.json or --front PHOTO (and --side PHOTO), not both")
     face = load_face(args.face, args.fdp) if args.face else default_face()
     notes = list(face.warnings)
-    pair = None
-    if args.targets is not None:
-        targets = read_targets(args.targets)
-    else:
-        targets, pair, found = photos.photo_targets(
-            face, photos.read_landmarks(args.front_landmarks), photos.read_landmarks(args.side_landmarks))
-        notes += found
     # The built-in head has identity modes: the fit finds the person's shape before DFFD.
     modes = None
     if not args.face and not args.no_identity:
-        from .face.ict import ict_identity_modes
-        modes = ict_identity_modes()
-    try:
-        fitted = fit_face(face, targets, modes=modes)
-    except FaceFormatError as exc:
-        if exc.path is not None or args.targets is None:
-            raise
-        raise FaceFormatError(exc.reason, args.targets) from None  # a bad target: name the file it came from
-    if pair is not None:
-        fitted = photos.photo_texture(fitted, pair, photos.read_photo(args.front), photos.read_photo(args.side))
+        from .fit import ict_identity_modes_100
+        modes = ict_identity_modes_100()
+    if args.targets is not None:
+        targets = read_targets(args.targets)
+        try:
+            fit = fit_person(face, targets, modes=modes)
+        except FaceFormatError as exc:
+            if exc.path is not None:
+                raise
+            raise FaceFormatError(exc.reason, args.targets) from None  # a bad target: name the file it came from
+        fitted = fit.face
+        notes += fitted.warnings
+        summary = f"fitted {len(targets)} feature points of {face.name!r}"
+    else:
+        front_image = photos.read_photo(args.front)
+        side_image = photos.read_photo(args.side) if args.side else None
+        front, side, facing, front_mask, side_mask = _photo_points(args, front_image, side_image, notes)
+        result = photos.fit_photos(face, front.points, side.points if side else None, modes=modes, facing=facing)
+        notes += result.warnings
+        fitted = photos.photo_texture(result.face, result.pair, front_image, side_image,
+                                      front_mask=front_mask, side_mask=side_mask)
+        for what, path in found_files.items():
+            points = front if "front" in what else side
+            write_text(path, json.dumps(points.as_json(), indent=1) + "\n")
+        _print_found(front, side, result, found_files)
+        summary = f"fitted {len(result.measured)} feature points of {face.name!r} from photos"
     mesh, fdp = write_face(fitted, args.output, args.fdp_out)
-    for note in notes + fitted.warnings:
+    for note in dict.fromkeys(notes):
         print(f"warning: {note}", file=sys.stderr)
-    print(f"fitted {len(targets)} feature points of {face.name!r}: wrote {mesh} and {fdp}")
+    print(f"{summary}: wrote {mesh} and {fdp}")
     print(f"play it with: fapplayer play STREAM.fap --face {mesh} --fdp {fdp}")
     return 0
+
+
+def _photo_points(args: argparse.Namespace, front_image, side_image, notes: list[str]):
+    """The points on the photos: read from the landmark files given, else found (the photos extra)."""
+    from .fit import photos
+    from .fit.landmarks import PhotoPoints
+
+    front_mask = side_mask = None
+    if args.front_landmarks:
+        front = PhotoPoints(photos.read_landmarks(args.front_landmarks), score=1.0)
+        front.confidence = {k: "given" for k in front.points}
+    else:
+        from .fit.landmarks import front_points
+        front, mesh = front_points(front_image, args.front)
+        front_mask = photos.hull_mask(mesh.points[:468, :2], front_image.size[::-1])
+        notes += front.warnings
+    side, facing = None, None
+    if side_image is not None:
+        if args.side_landmarks:
+            side = PhotoPoints(photos.read_landmarks(args.side_landmarks), score=1.0)
+            side.confidence = {k: "given" for k in side.points}
+        else:
+            from .fit.profile import side_points
+            from .fit.landmarks import LandmarkerMissing, refuse_front_face
+            try:
+                refuse_front_face(side_image, args.side)
+            except LandmarkerMissing:
+                pass  # the profile's own points need no model; only this check does
+            side, facing = side_points(side_image, args.side)
+            notes += side.warnings
+        from .fit.profile import silhouette
+        side_mask = silhouette(side_image)
+    return front, side, facing, front_mask, side_mask
+
+
+def _print_found(front, side, result, written: dict) -> None:
+    """Which points each photo gave (and how sure), and which the identity prior placed."""
+    def listing(points):
+        return ", ".join(f"{k} ({points.confidence.get(k, '?')})" for k in sorted(points.points, key=_fp_order))
+
+    origin = "found" if front.confidence and "given" not in front.confidence.values() else "given"
+    print(f"front photo: {len(front.points)} points {origin} (face score {front.score:.2f}, turned "
+          f"{abs(front.turn):.0f} degrees): {listing(front)}")
+    if side is not None:
+        origin = "found" if "given" not in side.confidence.values() else "given"
+        print(f"side photo: {len(side.points)} points {origin} on the profile: {listing(side)}")
+    if result.from_prior:
+        print(f"from the identity prior ({len(result.from_prior)}): {', '.join(sorted(result.from_prior, key=_fp_order))}")
+    for what, path in written.items():
+        print(f"wrote {what} to {path} (correct them and give them back with "
+              f"--{'front' if 'front' in what else 'side'}-landmarks)")
+
+
+def _fp_order(fp: str) -> tuple[int, int]:
+    group, _, index = fp.partition(".")
+    return int(group), int(index)
 
 
 # ---------------------------------------------------------------------------- speech (say, visemes)
@@ -586,16 +666,20 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--tolerance", metavar="SPEC", help="lowest scores accepted, e.g. psnr=30,ssim=0.95,patch=0.5 (these are the defaults)")
     p.set_defaults(func=_cmd_compare)
 
-    p = sub.add_parser("fit", help="personalise the generic head to measured feature points")
-    p.add_argument("targets", nargs="?", help='JSON {"2.1": [x, y, z], ...} (or use the four photo options)')
+    p = sub.add_parser("fit", help="personalise the generic head to measured feature points, or to photos")
+    p.add_argument("targets", nargs="?", help='JSON {"2.1": [x, y, z], ...} (or use --front [--side])')
     p.add_argument("-o", "--output", required=True, help="the fitted face: .glb, .gltf or .obj (+ .mtl, .png)")
     p.add_argument("--fdp-out", help="its JSON FDP (default: beside the output as STEM.fdp.json)")
     p.add_argument("--face", help="the face to fit (default: the built-in head)")
     p.add_argument("--fdp", help="the FDP file of --face")
-    p.add_argument("--front", help="front photo")
-    p.add_argument("--front-landmarks", help='JSON {"2.1": [u, v], ...}: pixels on the front photo')
-    p.add_argument("--side", help="side photo (profile)")
-    p.add_argument("--side-landmarks", help='JSON {"2.1": [u, v], ...}: pixels on the side photo')
+    p.add_argument("--front", help="front photo: its feature points are found (photos extra) and written to "
+                                   "STEM.front.json")
+    p.add_argument("--front-landmarks", help='JSON {"2.1": [u, v], ...}: pixels on the front photo, instead of '
+                                             "finding them")
+    p.add_argument("--side", help="side photo (a 90-degree profile on a plain background): its profile points "
+                                  "are found and written to STEM.side.json")
+    p.add_argument("--side-landmarks", help='JSON {"2.1": [u, v], ...}: pixels on the side photo, instead of '
+                                            "finding them")
     p.add_argument("--no-identity", action="store_true",
                    help="fit the built-in head by DFFD alone, without its identity modes")
     p.set_defaults(func=_cmd_fit)
