@@ -31,7 +31,7 @@ venv: $(VENV)/.installed
 $(VENV)/.installed: pyproject.toml constraints.txt
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
-	$(PY) -m pip install -q -c constraints.txt -e '.[test,cluster]'
+	$(PY) -m pip install -q -c constraints.txt -e '.[test,cluster,photos]'
 	touch $@
 
 demo: setup
@@ -41,7 +41,7 @@ test: setup
 	$(PY) -m pytest -q
 
 bench: setup
-	$(PY) -m pip install -q -c constraints.txt -e '.[test,cluster,bench]'
+	$(PY) -m pip install -q -c constraints.txt -e '.[test,cluster,photos,bench]'
 	for b in benchmarks/bench_*.py; do echo "== $$b"; $(PY) $$b || exit 1; done
 
 # Re-render the golden images in tests/golden/ after a deliberate change of the look.
