@@ -23,7 +23,7 @@ from test_fit_identity import person, rms  # noqa: E402
 
 from fapplayer.face import builtin_head  # noqa: E402
 from fapplayer.fit import fit_face  # noqa: E402
-from fapplayer.face.ict import ict_identity_modes  # noqa: E402
+from fapplayer.fit import ict_identity_modes_100 as ict_identity_modes  # noqa: E402
 
 
 def main() -> None:
