@@ -10,7 +10,7 @@ Reads ICT-FaceKit's generic_neutral_mesh.obj, vertex_indices.json and identity_m
                          vertices)
   ict_identity_modes_30.npz  modes (30, 26719, 3) float16 cm, as ICT ships them
 The mesh's material blocks are not stored: the part ranges are fixed by ICT's numbering
-(fapplayer.face.ict.ICT_PARTS). Output files are written to a temporary name, then renamed.
+(fapplayer.heads.ict.mesh.ICT_PIECES). Output files are written to a temporary name, then renamed.
 """
 from __future__ import annotations
 

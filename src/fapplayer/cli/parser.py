@@ -14,7 +14,7 @@ COMMANDS = {
     "batch": "render many .fap streams on every core, or on a Dask cluster",
     "sheet": "a labelled picture grid of expressions, visemes, a FAP sweep or frames",
     "compare": "compare two images (PSNR, SSIM), exit 1 beyond tolerance",
-    "fit": "personalise the generic head to measured feature points",
+    "fit": "personalise the generic head to measured feature points, or to photos",
     "say": "speak a text with eSpeak NG: a talking-head video with the speech muxed in",
     "visemes": "phoneme timings (MBROLA .pho, Praat TextGrid) -> a .fap stream",
     "demo": "render the built-in demonstration (what `make demo` runs)",
@@ -73,15 +73,19 @@ def _compare_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _fit_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("targets", nargs="?", help='JSON {"2.1": [x, y, z], ...} (or use the four photo options)')
+    p.add_argument("targets", nargs="?", help='JSON {"2.1": [x, y, z], ...} (or use --front [--side])')
     p.add_argument("-o", "--output", required=True, help="the fitted face: .glb, .gltf or .obj (+ .mtl, .png)")
     p.add_argument("--fdp-out", help="its JSON FDP (default: beside the output as STEM.fdp.json)")
     p.add_argument("--face", help="the face to fit (default: the built-in head)")
     p.add_argument("--fdp", help="the FDP file of --face")
-    p.add_argument("--front", help="front photo")
-    p.add_argument("--front-landmarks", help='JSON {"2.1": [u, v], ...}: pixels on the front photo')
-    p.add_argument("--side", help="side photo (profile)")
-    p.add_argument("--side-landmarks", help='JSON {"2.1": [u, v], ...}: pixels on the side photo')
+    p.add_argument("--front", help="front photo: its feature points are found (photos extra) and written to "
+                                   "STEM.front.json")
+    p.add_argument("--front-landmarks", help='JSON {"2.1": [u, v], ...}: pixels on the front photo, instead of '
+                                             "finding them")
+    p.add_argument("--side", help="side photo (a 90-degree profile on a plain background): its profile points "
+                                  "are found and written to STEM.side.json")
+    p.add_argument("--side-landmarks", help='JSON {"2.1": [u, v], ...}: pixels on the side photo, instead of '
+                                            "finding them")
     p.add_argument("--no-identity", action="store_true",
                    help="fit the built-in head by DFFD alone, without its identity modes")
 

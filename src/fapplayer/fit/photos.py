@@ -25,7 +25,10 @@ import numpy as np
 from ..errors import FaceFormatError, MissingFeaturePointsError
 from ..face.io.fdpjson import read_point_json
 from ..face.model import FaceModel, FacePart
-from .fit import similarity
+from .align import similarity
+
+
+FALLBACK_WEIGHT = 0.05  # the head's own albedo against a photo's full weight of 1
 
 
 @dataclass(frozen=True)
@@ -212,11 +215,36 @@ def _sample(image: np.ndarray, uv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return colours, inside
 
 
-def photo_texture(face: FaceModel, pair: PhotoPair, front_image, side_image, *, size: tuple[int, int] = (1024, 512)
-                  ) -> FaceModel:
-    """`face` with each skin part (the mouth cavity aside) textured from the two photos."""
+def feathered(mask: np.ndarray | None, feather: float) -> np.ndarray | None:
+    """A mask's weight: 0 outside, rising to 1 over `feather` pixels inside (no hard edge to show)."""
+    if mask is None:
+        return None
+    from scipy.ndimage import distance_transform_edt
+
+    return np.clip(distance_transform_edt(mask) / max(feather, 1e-9), 0.0, 1.0)
+
+
+def hull_mask(points: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
+    """(h, w) bool: the convex hull of pixel points (n, 2), e.g. the face mesh's 468."""
+    from skimage.draw import polygon
+    from scipy.spatial import ConvexHull
+
+    hull = np.asarray(points, float)[ConvexHull(points).vertices]
+    mask = np.zeros(shape, bool)
+    rr, cc = polygon(hull[:, 1], hull[:, 0], shape)
+    mask[rr, cc] = True
+    return mask
+
+
+def photo_texture(face: FaceModel, pair: PhotoPair, front_image, side_image, *, size: tuple[int, int] = (1024, 512),
+                  front_mask: np.ndarray | None = None, side_mask: np.ndarray | None = None) -> FaceModel:
+    """`face` with each skin part (the mouth cavity aside) textured from the two photos (the side one may be None)."""
     front = np.asarray(front_image.convert("RGB"), float)
-    side = np.asarray(side_image.convert("RGB"), float)
+    # Only face pixels: each photo's samples are weighted by its mask (the face mesh's hull on the
+    # front, the silhouette on the side), feathered over 3 % of the photo's size.
+    front_weight = feathered(front_mask, 0.03 * max(front.shape[:2]))
+    side = None if side_image is None else np.asarray(side_image.convert("RGB"), float)
+    side_weight = None if side is None else feathered(side_mask, 0.03 * max(side.shape[:2]))
     width, height = size
     parts = dict(face.parts)
     for name, part in face.parts.items():
@@ -239,14 +267,34 @@ def photo_texture(face: FaceModel, pair: PhotoPair, front_image, side_image, *, 
         normals = (part.vertex_normals()[corners] * b).sum(axis=1)
         normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-300)
         front_rgb, front_ok = _sample(front, pair.front(points))
-        side_rgb, side_ok = _sample(side, pair.side(points))
+        if side is None:  # a front photo only: what it does not see keeps the part's own colour
+            side_rgb, side_ok = np.zeros_like(front_rgb), np.zeros(len(points), bool)
+        else:
+            side_rgb, side_ok = _sample(side, pair.side(points))
+        if front_weight is not None:
+            front_ok = front_ok * _sample(front_weight[:, :, None].repeat(3, axis=2), pair.front(points))[0][:, 0]
+        if side is not None and side_weight is not None:
+            side_ok = side_ok * _sample(side_weight[:, :, None].repeat(3, axis=2), pair.side(points))[0][:, 0]
         w_front = np.clip(normals[:, 2], 0, None) ** 2 * front_ok
         w_side = (1 - np.clip(normals[:, 2], 0, None) ** 2) * side_ok
+        # Where no photo sees the head: the part's own albedo (its texture, or its colour), brought
+        # to the photos' colour by one gain a channel measured where the photos do see it; it
+        # enters the blend with a small constant weight, so photo and albedo meet without an edge.
+        fallback = np.tile(np.asarray(part.color[:3], float) * 255, (len(points), 1))
+        if part.texture is not None and part.uv is not None:
+            old_uv_faces = part.uv_faces if part.uv_faces is not None else part.faces
+            old_uv = (np.asarray(part.uv, float)[old_uv_faces[tri_of[hit]]] * b).sum(axis=1)
+            albedo = np.asarray(part.texture.convert("RGB"), float)
+            th, tw = albedo.shape[:2]
+            fallback, _ = _sample(albedo, np.stack([old_uv[:, 0] * tw, (1 - old_uv[:, 1]) * th], axis=1))
         total = w_front + w_side
-        fallback = np.asarray(part.color[:3]) * 255
-        blend = np.where(total[:, None] > 1e-9,
-                         (w_front[:, None] * front_rgb + w_side[:, None] * side_rgb) / np.maximum(total, 1e-9)[:, None],
-                         fallback)
+        seen = total > 0.5
+        if seen.sum() > 10:
+            photo = (w_front[seen, None] * front_rgb[seen] + w_side[seen, None] * side_rgb[seen]) / total[seen, None]
+            fallback = fallback * (photo.mean(axis=0) / np.maximum(fallback[seen].mean(axis=0), 1e-6))
+        w_albedo = FALLBACK_WEIGHT
+        blend = (w_front[:, None] * front_rgb + w_side[:, None] * side_rgb + w_albedo * fallback) / \
+            (total + w_albedo)[:, None]
         atlas = np.zeros((height, width, 3))
         atlas[hit] = blend
         # texels no triangle covers take their nearest covered neighbour, so filtering at
@@ -256,3 +304,89 @@ def photo_texture(face: FaceModel, pair: PhotoPair, front_image, side_image, *, 
         texture = Image.fromarray(np.clip(np.round(atlas), 0, 255).astype(np.uint8), "RGB")
         parts[name] = replace(part, uv=uv, uv_faces=uv_faces, texture=texture, regions=dict(part.regions))
     return replace(face, parts=parts, warnings=list(face.warnings))
+
+
+@dataclass
+class PhotoFit:
+    """A head fitted to photos: the face (in the generic face's units and pose), how it projects
+    into the photos, the fit's report, and which points came from where."""
+
+    face: FaceModel
+    pair: PhotoPair
+    fit: object  # fit.Fit
+    measured: dict[str, str]  # point -> "front", "side" or "front+side"
+    from_prior: list[str]  # points of the face no photo measured: where the identity put them
+    warnings: list[str]
+
+
+def photo_observations(front: Mapping[str, np.ndarray], side: Mapping[str, np.ndarray] | None = None,
+                       *, facing: float | None = None) -> tuple[dict, dict, tuple[float, float, float], list[str]]:
+    """(targets, measured, (a, b, sign), warnings) in front-pixel space q = (u, -v, depth) from
+    front (x, y) and side (z, y) landmarks; a coordinate no photo measures is left to the fit.
+
+    The side photo is brought to the front's scale by its points marked on both (side v = a front
+    v + b); its u, over a, is the depth, with `sign` +1 when the face looks towards +u on it
+    (given as `facing`, or, unknown, the way that makes the nose stand forward of the eyes).
+    """
+    side = dict(side or {})
+    warnings: list[str] = []
+    a, b, sign = 1.0, 0.0, 1.0
+    if side:
+        shared = [k for k in front if k in side]
+        if len(shared) < 2 or np.ptp([front[k][1] for k in shared]) == 0:
+            raise MissingFeaturePointsError(
+                "the front and side landmarks need at least 2 points in common, at different heights, to be "
+                f"scaled to one another (found {len(shared)} in common)")
+        a, b = np.polyfit([front[k][1] for k in shared], [side[k][1] for k in shared], 1)
+        if a <= 0:
+            raise FaceFormatError("the side photo's landmarks run upside down relative to the front photo's")
+        if facing is not None:
+            sign = 1.0 if facing > 0 else -1.0
+        else:  # the nose stands forward of the eyes, the ears and the top and back of the skull
+            behind = [side[k][0] for k in ("3.5", "3.6", "3.7", "3.8", "10.1", "10.2", "11.4", "11.6") if k in side]
+            if "9.3" in side and behind:
+                sign = 1.0 if side["9.3"][0] > np.mean(behind) else -1.0
+    targets, measured = {}, {}
+    for k in dict.fromkeys([*front, *side]):
+        x = y = z = 0.0
+        mask = [False, False, False]
+        if k in front:
+            x, y = front[k][0], -front[k][1]
+            mask[0] = mask[1] = True
+        if k in side:
+            z = sign * side[k][0] / a
+            mask[2] = True
+            if k not in front:
+                y, mask[1] = -(side[k][1] - b) / a, True
+        targets[k] = np.array([x, y, z], float)
+        measured[k] = np.array(mask)
+    return targets, measured, (float(a), float(b), sign), warnings
+
+
+def fit_photos(face: FaceModel, front: Mapping[str, np.ndarray], side: Mapping[str, np.ndarray] | None = None, *,
+               modes: Mapping[str, np.ndarray] | None = None, facing: float | None = None,
+               name: str | None = None) -> PhotoFit:
+    """`face` fitted to landmarks on a front photo and, if given, a side photo (pixels)."""
+    from .fit import fit_person
+
+    targets, measured, (a, b, sign), warnings = photo_observations(front, side, facing=facing)
+    known = {k: v for k, v in targets.items() if k in face.feature_points}
+    unknown = sorted(set(targets) - set(known))
+    if unknown:
+        warnings.append(f"landmarks for feature points the face does not define, ignored: {', '.join(unknown)}")
+    fit = fit_person(face, known, modes=modes, measured={k: measured[k] for k in known}, name=name)
+    # Back from pixel space to the face's own units and pose: q = s R p + t.
+    s, rot, t = fit.scale, fit.rotation, fit.translation
+
+    def home(q):
+        return (np.asarray(q, float) - t) @ rot / s
+
+    fitted = fit.face
+    vertices = {k: home(p.vertices) for k, p in fitted.parts.items()}
+    positions = {k: home(fp.position) for k, fp in fitted.feature_points.items() if fp.part is None}
+    placed = fitted.deformed(vertices, positions, name=fitted.name)
+    placed.warnings = list(fitted.warnings)
+    pair = PhotoPair(1.0 / s, rot.T, -rot.T @ t / s, a, b, sign)
+    where = {k: "+".join(n for n, m in (("front", k in front), ("side", k in (side or {}))) if m) for k in known}
+    prior = sorted(k for k in face.feature_points if k not in known)
+    return PhotoFit(placed, pair, fit, where, prior, warnings + fit.warnings)
