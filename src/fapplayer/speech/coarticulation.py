@@ -59,6 +59,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..geometry import smoothstep
 from ..mpeg4 import FAPS, FULL, N_FAPS, VISEMES
 from ..mpeg4.profiles import EXPRESSION_TABLE, VISEME_TABLE, blend_visemes
 from ..stream import FapStream
@@ -286,8 +287,7 @@ class _Model:
         prev_end = np.where(k > 0, self.speech_hi[np.maximum(k - 1, 0)], -np.inf)
         next_start = np.where(k < len(self.speech_lo), self.speech_lo[np.minimum(k, len(self.speech_lo) - 1)], np.inf)
         distance = np.maximum(np.minimum(t - prev_end, next_start - t), 0.0)
-        x = np.clip(distance / SILENCE_RAMP, 0.0, 1.0)
-        return 1.0 - x * x * (3.0 - 2.0 * x)
+        return 1.0 - smoothstep(distance / SILENCE_RAMP)
 
     @staticmethod
     def _hold_weight(t: np.ndarray, holds: tuple[np.ndarray, np.ndarray]) -> np.ndarray:

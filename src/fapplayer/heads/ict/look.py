@@ -27,6 +27,8 @@ from __future__ import annotations
 import numpy as np
 
 from ...face.model import FaceModel
+from ...geometry import smoothstep
+from ...meshgraph import components
 from .mesh import ICT_PIECES, eye_axis
 
 ATLAS = (1024, 512)  # skin atlas: tile 0 (face) left, tile 1 (head and neck) right
@@ -55,7 +57,7 @@ def value_noise(points: np.ndarray, scale: float, seed: int = 0) -> np.ndarray:
     p = np.asarray(points, float) / scale
     i = np.floor(p).astype(np.int64)
     f = p - i
-    f = f * f * (3.0 - 2.0 * f)
+    f = smoothstep(f)
     out = np.zeros(len(p))
     for dx in (0, 1):
         for dy in (0, 1):
@@ -65,11 +67,6 @@ def value_noise(points: np.ndarray, scale: float, seed: int = 0) -> np.ndarray:
                      * (f[:, 2] if dz else 1 - f[:, 2]))
                 out += w * table[h]
     return out
-
-
-def _smooth(t: np.ndarray) -> np.ndarray:
-    t = np.clip(t, 0.0, 1.0)
-    return t * t * (3.0 - 2.0 * t)
 
 
 def texel_points(vertices: np.ndarray, faces: np.ndarray, uv: np.ndarray, uv_faces: np.ndarray,
@@ -181,19 +178,19 @@ def skin_albedo(points: np.ndarray, normals: np.ndarray, face: FaceModel, lm: np
     inside = _polygon_inside(points[:, :2], outer[:, :2]) & (z > outer[:, 2].min() - 1.5)
     d, _ = _distance_to_polyline(np.column_stack([x, y, np.zeros_like(x)]),
                                  np.vstack([outer, outer[:1]]) * np.array([1.0, 1.0, 0.0]))
-    lip = np.where(inside, _smooth(d / 0.12), 0.0)
+    lip = np.where(inside, smoothstep(d / 0.12), 0.0)
     colour = colour * (1 - lip[:, None]) + (LIP * (0.95 + 0.1 * n2[:, None])) * lip[:, None]
     # Brows.
     for side in (lm[17:22], lm[22:27][::-1]):
         dist, along = _distance_to_polyline(points, side[::-1])  # inner end first
         thick = 0.6 - 0.4 * along
         hairs = value_noise(points * np.array([1.0, 4.0, 1.0]), 0.05, 3)
-        brow = _smooth((thick / 2 - dist) / (0.5 * thick) + 0.5) * (0.45 + 0.45 * hairs) * (normals[:, 2] > -0.2)
+        brow = smoothstep((thick / 2 - dist) / (0.5 * thick) + 0.5) * (0.45 + 0.45 * hairs) * (normals[:, 2] > -0.2)
         colour = colour * (1 - brow[:, None]) + BROW * brow[:, None]
     # Hair.
     edge = y - hairline_height(points, fp)
     strands = value_noise(points * np.array([3.0, 1.0, 3.0]), 0.04, 4)
-    hair = _smooth(edge / 0.4 + 0.5 + 0.3 * (strands - 0.5))
+    hair = smoothstep(edge / 0.4 + 0.5 + 0.3 * (strands - 0.5))
     hair_colour = HAIR * (0.75 + 0.4 * strands[:, None]) * (0.9 + 0.2 * n1[:, None])
     colour = colour * (1 - hair[:, None]) + hair_colour * hair[:, None]
     return np.clip(colour, 0.0, 1.0)
@@ -235,17 +232,13 @@ def _lash_cards(face: FaceModel, uv: np.ndarray, uv_faces: np.ndarray, name: str
     The cards are the uv islands (bands of v); a card's root is the edge nearer the skin it grows
     from, and it is an upper lash when it lies above the part's middle.
     """
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
     from scipy.spatial import cKDTree
 
     part = face.parts[name]
     position = np.zeros((len(uv), 3))  # uv triangles and the part's triangles come in the same order
     position[uv_faces.ravel()] = part.vertices[np.asarray(part.faces).ravel()]
     depth = cKDTree(face.parts["skin"].vertices).query(position)[0]  # 0 at the root
-    edges = np.concatenate([uv_faces[:, [0, 1]], uv_faces[:, [1, 2]]])
-    _, island = connected_components(coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])),
-                                                shape=(len(uv), len(uv))), directed=False)
+    island = components(uv_faces, len(uv))
     cards = []
     middle = np.median(position[:, 1])
     for k in np.unique(island):
@@ -317,10 +310,10 @@ def _iris_texture(face: FaceModel, centres) -> None:
     fibres = sum(rng.random() * np.cos(k * a + rng.random() * 6.28) for k in (23, 37, 51, 71)) / 4
     base = np.array([0.34, 0.46, 0.56])
     inner = np.array([0.52, 0.50, 0.40])
-    t = _smooth((r - 0.25) / 0.35)[..., None]
+    t = smoothstep((r - 0.25) / 0.35)[..., None]
     col = inner * (1 - t) + base * t
     col = col * (0.85 + 0.25 * fibres[..., None])
-    ring = _smooth((r - 0.78) / 0.18)[..., None]
+    ring = smoothstep((r - 0.78) / 0.18)[..., None]
     col = col * (1 - 0.6 * ring)
     image = Image.fromarray(np.round(np.clip(col, 0, 1) * 255).astype(np.uint8), "RGB")
     for side in "lr":

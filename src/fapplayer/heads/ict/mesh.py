@@ -37,6 +37,7 @@ from importlib import resources
 import numpy as np
 
 from ...face.model import FaceModel
+from ...meshgraph import components
 
 #: ICT's pieces: name -> (first vertex, end vertex, first face, end face), half-open, as ICT
 #: numbers them (MANIFEST of ../shared/faces/ict; the face order follows the vertex order).
@@ -121,15 +122,8 @@ class PartSpec:
 
 def _uv_islands(mesh: IctMesh, triangles: np.ndarray) -> list[np.ndarray]:
     """Triangles grouped by uv island (connected through shared uv corners)."""
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-
     t = mesh.uv_triangles[triangles]
-    edges = np.concatenate([t[:, [0, 1]], t[:, [1, 2]], t[:, [2, 0]]])
-    n = len(mesh.uv)
-    _, label = connected_components(coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(n, n)),
-                                    directed=False)
-    tl = label[t[:, 0]]
+    tl = components(t, len(mesh.uv))[t[:, 0]]
     return [triangles[tl == k] for k in np.unique(tl)]
 
 

@@ -77,6 +77,7 @@ import numpy as np
 
 from ...face.model import FaceModel, FeaturePoint, resolve_fapu
 from ...mpeg4 import FEATURE_POINTS
+from ...meshgraph import edge_graph, geodesic
 from .mesh import ICT_PIECES, eye_axis
 
 FRONT_RADIUS = 0.2
@@ -87,27 +88,6 @@ TEETH_EDGE_BAND = 0.05  # cm: the incisors' edge, as a height band (see 9.8-9.11
 HAIRLINE_HEIGHT = 0.85  # brows to hairline, as a share of the lower face's height (nose to chin)
 SOCKET_LIP_DEPTH = 1.2  # cm along the socket from the slit that still moves with its lip
 SOCKET_FOLLOWERS = 10  # socket vertices carried by the jaw, and by the skull
-
-
-def mesh_graph(vertices: np.ndarray, faces: np.ndarray):
-    """Sparse symmetric graph of a triangle mesh's edges, weighted by length."""
-    from scipy.sparse import coo_matrix
-
-    e = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
-    w = np.linalg.norm(vertices[e[:, 0]] - vertices[e[:, 1]], axis=1) + 1e-12
-    n = len(vertices)
-    g = coo_matrix((np.concatenate([w, w]), (np.concatenate([e[:, 0], e[:, 1]]), np.concatenate([e[:, 1], e[:, 0]]))),
-                   shape=(n, n)).tocsr()
-    g.sum_duplicates()
-    g.data = np.minimum(g.data, g.data)  # duplicates summed: a shared edge keeps its length scale
-    return g
-
-
-def geodesic(graph, sources: np.ndarray, limit: float = np.inf) -> np.ndarray:
-    """Distance along the mesh from the nearest of `sources` (inf beyond `limit`)."""
-    from scipy.sparse.csgraph import dijkstra
-
-    return dijkstra(graph, indices=np.asarray(sources, int), min_only=True, limit=limit)
 
 
 def split_loop(loop: np.ndarray, vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -165,7 +145,7 @@ class _Skin:
     def __init__(self, vertices: np.ndarray, faces: np.ndarray):
         self.v = vertices
         self.faces = faces
-        self.graph = mesh_graph(vertices, faces)
+        self.graph = edge_graph(vertices, faces)
         tri = vertices[faces]
         fn = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
         n = np.zeros_like(vertices)
@@ -189,189 +169,220 @@ def _mirror(p) -> np.ndarray:
     return np.asarray(p, float) * np.array([-1.0, 1.0, 1.0])
 
 
-def attach_rig(face: FaceModel, mesh, numbers: dict[str, np.ndarray]) -> None:
-    """Set `face`'s feature points, regions and FAPU (the parts are made by build.py)."""
-    parts = face.parts
-    skin_part = parts["skin"]
-    sk = _Skin(skin_part.vertices, skin_part.faces)
-    v = sk.v
-    local = {name: {int(n): i for i, n in enumerate(nums)} for name, nums in numbers.items()}
-    lm = np.array([local["skin"][int(n)] for n in mesh.landmarks])
-    L = lambda k: v[lm[k]]  # noqa: E731
-    pts: dict[str, tuple[str, int]] = {}
+class _Picks:
+    """The feature points picked so far (id -> (part, vertex)), with the skin's pickers and ICT's landmarks."""
 
-    def skin(fid: str, i: int) -> None:
-        pts[fid] = ("skin", int(i))
+    def __init__(self, face: FaceModel, mesh, numbers: dict[str, np.ndarray]):
+        self.parts = face.parts
+        self.sk = _Skin(face.parts["skin"].vertices, face.parts["skin"].faces)
+        self.v = self.sk.v
+        self.local = {name: {int(n): i for i, n in enumerate(nums)} for name, nums in numbers.items()}
+        self.lm = np.array([self.local["skin"][int(n)] for n in mesh.landmarks])
+        self.numbers = numbers
+        self.pts: dict[str, tuple[str, int]] = {}
 
-    def pair(left: str, right: str, rule) -> None:
+    def L(self, k: int) -> np.ndarray:  # noqa: N802 - "lm k" in the module docstring
+        """The position of iBUG landmark k on the skin."""
+        return self.v[self.lm[k]]
+
+    def at(self, fid: str) -> np.ndarray:
+        """The position of a feature point picked on the skin."""
+        return self.v[self.pts[fid][1]]
+
+    def skin(self, fid: str, i: int) -> None:
+        """Feature point `fid` is skin vertex i."""
+        self.pts[fid] = ("skin", int(i))
+
+    def pair(self, left: str, right: str, rule) -> None:
         """A left point by `rule(sign)` (sign +1 for the left side) and its mirror rule."""
-        skin(left, rule(1.0))
-        skin(right, rule(-1.0))
+        self.skin(left, rule(1.0))
+        self.skin(right, rule(-1.0))
 
-    # The mouth slit: skin vertices the mouth socket borrows.
-    slit = np.array([local["skin"][int(n)] for n in numbers["mouth_socket"] if int(n) in local["skin"]])
-    up_chain, lo_chain = split_loop(slit, v)
-    at_x = lambda chain, x: int(chain[np.argmin(np.abs(v[chain, 0] - x))])  # noqa: E731
+    def border(self, part: str) -> np.ndarray:
+        """The skin vertices `part` (a socket stitched to the skin) shares with it."""
+        return np.array([self.local["skin"][int(n)] for n in self.numbers[part] if int(n) in self.local["skin"]])
+
+
+def _mouth_and_landmark_points(p: _Picks) -> None:
+    """The inner lips, outer lips, nose, brows and chin: landmarks and points between them."""
+    v, lm = p.v, p.lm
     # The inner lip contour is where the lips touch (ICT's landmarks 60-67), in front of the
     # slit, which runs deeper inside the mouth.
     for fid, k in (("2.2", 62), ("2.3", 66), ("2.4", 64), ("2.5", 60), ("2.6", 63), ("2.7", 61), ("2.8", 65),
                    ("2.9", 67)):
-        skin(fid, lm[k])
-
-    # Outer lips, nose, brows, chin: landmarks.
+        p.skin(fid, lm[k])
     for fid, k in (("8.1", 51), ("8.2", 57), ("8.3", 54), ("8.4", 48), ("8.9", 50), ("8.10", 52), ("2.1", 8),
                    ("2.11", 9), ("2.12", 7), ("9.3", 30), ("9.15", 33), ("9.5", 35), ("9.4", 31), ("9.12", 29),
                    ("4.1", 22), ("4.2", 21), ("4.5", 26), ("4.6", 17), ("3.7", 45), ("3.11", 42), ("3.8", 39),
                    ("3.12", 36)):
-        skin(fid, lm[k])
-    skin("4.3", lm[22 + int(np.argmax(v[lm[22:27], 1]))])
-    skin("4.4", lm[17 + int(np.argmax(v[lm[17:22], 1]))])
+        p.skin(fid, lm[k])
+    p.skin("4.3", lm[22 + int(np.argmax(v[lm[22:27], 1]))])
+    p.skin("4.4", lm[17 + int(np.argmax(v[lm[17:22], 1]))])
     upper_outer = v[lm[[48, 49, 50, 51, 52, 53, 54]]]
     lower_outer = v[lm[[54, 55, 56, 57, 58, 59, 48]]]
 
     def on_polyline(poly, x):
         o = np.argsort(poly[:, 0])
-        p = poly[o]
-        return np.array([x, np.interp(x, p[:, 0], p[:, 1]), np.interp(x, p[:, 0], p[:, 2])])
+        q = poly[o]
+        return np.array([x, np.interp(x, q[:, 0], q[:, 1]), np.interp(x, q[:, 0], q[:, 2])])
 
-    x83 = v[pts["8.3"][1], 0]
-    pair("8.5", "8.6", lambda s: sk.nearest(on_polyline(upper_outer, s * x83 / 2)))
-    pair("8.7", "8.8", lambda s: sk.nearest(on_polyline(lower_outer, s * x83 / 2)))
-    y21 = v[pts["2.1"][1], 1]
+    x83 = p.at("8.3")[0]
+    p.pair("8.5", "8.6", lambda s: p.sk.nearest(on_polyline(upper_outer, s * x83 / 2)))
+    p.pair("8.7", "8.8", lambda s: p.sk.nearest(on_polyline(lower_outer, s * x83 / 2)))
+    y21 = p.at("2.1")[1]
     mid = np.flatnonzero(np.abs(v[:, 0]) < 1e-3)
-    chin = mid[(v[mid, 1] < v[pts["8.2"][1], 1]) & (v[mid, 1] > y21) & (v[mid, 2] > 0)]
-    skin("2.10", chin[np.argmax(v[chin, 2])])
-    pair("2.13", "2.14", lambda s: sk.nearest(_mirror(0.5 * (L(12) + L(13))) if s < 0 else 0.5 * (L(12) + L(13))))
+    chin = mid[(v[mid, 1] < p.at("8.2")[1]) & (v[mid, 1] > y21) & (v[mid, 2] > 0)]
+    p.skin("2.10", chin[np.argmax(v[chin, 2])])
+    gonion = 0.5 * (p.L(12) + p.L(13))
+    p.pair("2.13", "2.14", lambda s: p.sk.nearest(_mirror(gonion) if s < 0 else gonion))
 
-    # Eyes: the socket borders, the visible margins, the pupils.
+
+def _eye_points(p: _Picks, mesh) -> tuple[dict[str, np.ndarray], dict[str, dict[str, np.ndarray]]]:
+    """The lid margins, pupils and lid points, with the eye regions of the skin and of each socket."""
+    v, sk = p.v, p.sk
+    at_x = lambda chain, x: int(chain[np.argmin(np.abs(v[chain, 0] - x))])  # noqa: E731
     eye_regions: dict[str, np.ndarray] = {}
     socket_regions: dict[str, dict[str, np.ndarray]] = {}
-    for side, sign, pupil_id, up_id, lo_id, outer, inner in (("l", 1.0, "3.5", "3.1", "3.3", "3.7", "3.11"),
-                                                          ("r", -1.0, "3.6", "3.2", "3.4", "3.12", "3.8")):
+    for side, pupil_id, up_id, lo_id, outer, inner in (("l", "3.5", "3.1", "3.3", "3.7", "3.11"),
+                                                       ("r", "3.6", "3.2", "3.4", "3.12", "3.8")):
         sock = f"{side}_eye_socket"
-        border = np.array([local["skin"][int(n)] for n in numbers[sock] if int(n) in local["skin"]])
-        b_up, b_lo = split_loop(border, v)
-        xs = sorted([v[pts[outer][1], 0], v[pts[inner][1], 0]])
+        b_up, b_lo = split_loop(p.border(sock), v)
+        xs = sorted([p.at(outer)[0], p.at(inner)[0]])
         m_up = visible_margin(v, sk.graph, b_up, b_lo, True, xs)
         m_lo = visible_margin(v, sk.graph, b_lo, b_up, False, xs)
         eye_regions[f"{side}_upper_lid_margin"] = m_up
         eye_regions[f"{side}_lower_lid_margin"] = m_lo
-        pupil = parts[f"{side}_pupil"]
+        pupil = p.parts[f"{side}_pupil"]
         s0, s1 = ICT_PIECES[f"{side}_sclera"][:2]
         centre, _, axis = eye_axis(mesh.vertices[s0:s1])
         rel = pupil.vertices - centre
         k = int(np.argmin(np.linalg.norm(rel - np.outer(rel @ axis, axis), axis=1)))
-        pts[pupil_id] = (f"{side}_pupil", k)
+        p.pts[pupil_id] = (f"{side}_pupil", k)
         px = pupil.vertices[k, 0]
-        skin(up_id, at_x(m_up, px))
-        skin(lo_id, at_x(m_lo, px))
+        p.skin(up_id, at_x(m_up, px))
+        p.skin(lo_id, at_x(m_lo, px))
         # Lid regions by distance along the mesh from the border's chains.
         d_up, d_lo = geodesic(sk.graph, b_up, 2.0), geodesic(sk.graph, b_lo, 2.0)
         eye_regions[f"{side}_upper_eyelid"] = np.flatnonzero((d_up < 1.2) & (d_up <= d_lo))
         eye_regions[f"{side}_lower_eyelid"] = np.flatnonzero((d_lo < 1.0) & (d_lo < d_up))
         # The socket: split the same way from its shared border.
-        sp = parts[sock]
-        g = mesh_graph(sp.vertices, sp.faces)
-        sock_local = {int(n): i for i, n in enumerate(numbers[sock])}
-        su = np.array([sock_local[int(numbers["skin"][i])] for i in b_up])
-        sl = np.array([sock_local[int(numbers["skin"][i])] for i in b_lo])
+        sp = p.parts[sock]
+        g = edge_graph(sp.vertices, sp.faces)
+        sock_local = {int(n): i for i, n in enumerate(p.numbers[sock])}
+        su = np.array([sock_local[int(p.numbers["skin"][i])] for i in b_up])
+        sl = np.array([sock_local[int(p.numbers["skin"][i])] for i in b_lo])
         du, dl = geodesic(g, su), geodesic(g, sl)
         socket_regions[sock] = {f"{side}_upper_eyelid": np.flatnonzero(du <= dl),
                                 f"{side}_lower_eyelid": np.flatnonzero(dl < du)}
-    iris0 = 0.0
-    for side, up_id, lo_id, brow_id, outer in (("l", "3.1", "3.3", "4.3", "3.7"), ("r", "3.2", "3.4", "4.4", "3.12")):
-        p_up, p_lo = v[pts[up_id][1]], v[pts[lo_id][1]]
+    for side, up_id, lo_id, brow_id in (("l", "3.1", "3.3", "4.3"), ("r", "3.2", "3.4", "4.4")):
+        p_up, p_lo = p.at(up_id), p.at(lo_id)
         iris0 = p_up[1] - p_lo[1]
-        brow = v[pts[brow_id][1]]
-        skin({"l": "3.13", "r": "3.14"}[side], sk.front(p_up[0], p_up[1] + 0.35 * (brow[1] - p_up[1])))
-        skin({"l": "3.9", "r": "3.10"}[side], sk.front(p_lo[0], p_lo[1] - 0.5 * iris0))
-    x37, y33, y915 = v[pts["3.7"][1], 0], v[pts["3.3"][1], 1], v[pts["9.15"][1], 1]
-    y83 = v[pts["8.3"][1], 1]
-    pair("5.1", "5.2", lambda s: sk.front(s * 0.8 * x37, 0.5 * (y915 + y83)))
-    pair("5.3", "5.4", lambda s: sk.front(s * 0.95 * x37, y33 - 0.45 * (y33 - y915)))
-    n35, n30 = L(35), L(30)
-    pair("9.1", "9.2", lambda s: sk.front(s * 1.15 * n35[0], n35[1] + 0.35 * (n30[1] - n35[1])))
-    x311 = v[pts["3.11"][1], 0]
-    pair("9.7", "9.6", lambda s: sk.front(s * 0.35 * x311, L(28)[1]))
-    pair("9.13", "9.14", lambda s: sk.front(s * 0.5 * n35[0], L(29)[1]))
+        brow = p.at(brow_id)
+        p.skin({"l": "3.13", "r": "3.14"}[side], sk.front(p_up[0], p_up[1] + 0.35 * (brow[1] - p_up[1])))
+        p.skin({"l": "3.9", "r": "3.10"}[side], sk.front(p_lo[0], p_lo[1] - 0.5 * iris0))
+    return eye_regions, socket_regions
 
-    # Ears.
-    x16 = abs(L(16)[0])
-    for side, sign, ids in (("l", 1.0, ("10.1", "10.5", "10.3", "10.9", "10.7")),
-                            ("r", -1.0, ("10.2", "10.6", "10.4", "10.10", "10.8"))):
-        lm16 = L(16) if sign > 0 else L(0)
+
+def _cheek_and_nose_points(p: _Picks) -> None:
+    """Cheeks and the nose's sides, picked on the skin seen from the front."""
+    sk = p.sk
+    x37, y33, y915 = p.at("3.7")[0], p.at("3.3")[1], p.at("9.15")[1]
+    y83 = p.at("8.3")[1]
+    p.pair("5.1", "5.2", lambda s: sk.front(s * 0.8 * x37, 0.5 * (y915 + y83)))
+    p.pair("5.3", "5.4", lambda s: sk.front(s * 0.95 * x37, y33 - 0.45 * (y33 - y915)))
+    n35, n30 = p.L(35), p.L(30)
+    p.pair("9.1", "9.2", lambda s: sk.front(s * 1.15 * n35[0], n35[1] + 0.35 * (n30[1] - n35[1])))
+    x311 = p.at("3.11")[0]
+    p.pair("9.7", "9.6", lambda s: sk.front(s * 0.35 * x311, p.L(28)[1]))
+    p.pair("9.13", "9.14", lambda s: sk.front(s * 0.5 * n35[0], p.L(29)[1]))
+
+
+def _ear_and_skull_points(p: _Picks) -> None:
+    """The ears, the hairline and the skull's outline."""
+    v, sk = p.v, p.sk
+    x16 = abs(p.L(16)[0])
+    for sign, ids in ((1.0, ("10.1", "10.5", "10.3", "10.9", "10.7")), (-1.0, ("10.2", "10.6", "10.4", "10.10", "10.8"))):
+        lm16 = p.L(16) if sign > 0 else p.L(0)
         ear = np.flatnonzero((sign * v[:, 0] > 1.08 * x16) & (v[:, 1] > lm16[1] - 7.0) & (v[:, 1] < lm16[1] + 4.0)
                              & (v[:, 2] > lm16[2] - 6.0) & (v[:, 2] < lm16[2] + 1.0))
         top, bottom, back = (int(ear[np.argmax(v[ear, 1])]), int(ear[np.argmin(v[ear, 1])]),
                              int(ear[np.argmin(v[ear, 2])]))
         h = v[top, 1] - v[bottom, 1]
         z_front = v[ear, 2].max()
-        skin(ids[0], top)
-        skin(ids[1], bottom)
-        skin(ids[2], back)
-        skin(ids[3], sk.nearest((sign * x16, v[top, 1] - 0.25 * h, z_front)))
-        skin(ids[4], sk.nearest((sign * x16, v[bottom, 1] + 0.15 * h, z_front)))
-
-    # Hairline and skull.
-    y_glabella = L(21)[1]
-    y111 = y_glabella + HAIRLINE_HEIGHT * (y915 - y21)
+        p.skin(ids[0], top)
+        p.skin(ids[1], bottom)
+        p.skin(ids[2], back)
+        p.skin(ids[3], sk.nearest((sign * x16, v[top, 1] - 0.25 * h, z_front)))
+        p.skin(ids[4], sk.nearest((sign * x16, v[bottom, 1] + 0.15 * h, z_front)))
+    mid = np.flatnonzero(np.abs(v[:, 0]) < 1e-3)
+    y_glabella = p.L(21)[1]
+    y111 = y_glabella + HAIRLINE_HEIGHT * (p.at("9.15")[1] - p.at("2.1")[1])
     forehead = mid[(v[mid, 2] > 0) & (v[mid, 1] > y_glabella)]
-    skin("11.1", forehead[np.argmin(np.abs(v[forehead, 1] - y111))])
-    y111 = v[pts["11.1"][1], 1]
-    x45, y43 = v[pts["4.5"][1], 0], v[pts["4.3"][1], 1]
-    pair("11.3", "11.2", lambda s: sk.front(s * x45, y111 - 0.3 * (y111 - y43)))
-    skin("11.4", int(np.argmax(v[:, 1])))
-    y101 = v[pts["10.1"][1], 1]
-    back = mid[v[mid, 1] > y101]
-    skin("11.6", back[np.argmin(v[back, 2])])
+    p.skin("11.1", forehead[np.argmin(np.abs(v[forehead, 1] - y111))])
+    y111 = p.at("11.1")[1]
+    x45, y43 = p.at("4.5")[0], p.at("4.3")[1]
+    p.pair("11.3", "11.2", lambda s: sk.front(s * x45, y111 - 0.3 * (y111 - y43)))
+    p.skin("11.4", int(np.argmax(v[:, 1])))
+    back = mid[v[mid, 1] > p.at("10.1")[1]]
+    p.skin("11.6", back[np.argmin(v[back, 2])])
 
-    # Teeth and tongue.
-    def teeth_points(part: str, top_id: str, bottom_id: str) -> None:
-        t = parts[part].vertices
+
+def _teeth_and_tongue_points(p: _Picks) -> None:
+    """The incisors' edges and roots (9.8-9.11) and the tongue's points (6.1-6.4)."""
+    for part, top_id, bottom_id in (("upper_teeth", "9.8", "9.10"), ("lower_teeth", "9.11", "9.9")):
+        t = p.parts[part].vertices
         front = np.flatnonzero((np.abs(t[:, 0]) < 0.3) & (t[:, 2] > t[:, 2].max() - 0.4))
         # The central incisors' edge (or root line) is a band: of its vertices, the one nearest
         # the midline, where the two incisors meet and the lip touches (not an incisor's corner).
         for fid, extreme in ((top_id, t[front, 1].max()), (bottom_id, t[front, 1].min())):
             band = front[np.abs(t[front, 1] - extreme) < TEETH_EDGE_BAND]
-            pts[fid] = (part, int(band[np.argmin(np.abs(t[band, 0]))]))
-
-    teeth_points("upper_teeth", "9.8", "9.10")
-    teeth_points("lower_teeth", "9.11", "9.9")
-    tv = parts["tongue"].vertices
-    pts["6.1"] = ("tongue", int(np.argmax(tv[:, 2])))
+            p.pts[fid] = (part, int(band[np.argmin(np.abs(t[band, 0]))]))
+    tv = p.parts["tongue"].vertices
+    p.pts["6.1"] = ("tongue", int(np.argmax(tv[:, 2])))
     z0, z1 = tv[:, 2].min(), tv[:, 2].max()
     middle = np.flatnonzero((tv[:, 2] > z0 + (z1 - z0) / 3) & (tv[:, 2] < z1 - (z1 - z0) / 3)
                             & (np.abs(tv[:, 0]) < 0.15))
-    pts["6.2"] = ("tongue", int(middle[np.argmax(tv[middle, 1])]))
-    band = np.flatnonzero(np.abs(tv[:, 2] - tv[pts["6.2"][1], 2]) < 0.3)
-    pts["6.3"] = ("tongue", int(band[np.argmax(tv[band, 0])]))
-    pts["6.4"] = ("tongue", int(band[np.argmin(tv[band, 0])]))
+    p.pts["6.2"] = ("tongue", int(middle[np.argmax(tv[middle, 1])]))
+    band = np.flatnonzero(np.abs(tv[:, 2] - tv[p.pts["6.2"][1], 2]) < 0.3)
+    p.pts["6.3"] = ("tongue", int(band[np.argmax(tv[band, 0])]))
+    p.pts["6.4"] = ("tongue", int(band[np.argmin(tv[band, 0])]))
 
+
+def attach_rig(face: FaceModel, mesh, numbers: dict[str, np.ndarray]) -> None:
+    """Set `face`'s feature points, regions and FAPU (the parts are made by build.py)."""
+    p = _Picks(face, mesh, numbers)
+    # The mouth slit: skin vertices the mouth socket borrows.
+    up_chain, lo_chain = split_loop(p.border("mouth_socket"), p.v)
+    _mouth_and_landmark_points(p)
+    eye_regions, socket_regions = _eye_points(p, mesh)
+    _cheek_and_nose_points(p)
+    _ear_and_skull_points(p)
+    _teeth_and_tongue_points(p)
     # Free points.
-    p107 = v[pts["10.7"][1]]
+    p107 = p.at("10.7")
     free = {"7.1": np.array([0.0, p107[1], p107[2] - 1.0]),
-            "11.5": v[pts["11.4"][1]] + np.array([0.0, HAIR_THICKNESS, 0.0])}
-
+            "11.5": p.at("11.4") + np.array([0.0, HAIR_THICKNESS, 0.0])}
     fps = {}
     for fid in FEATURE_POINTS:
         if fid in free:
             fps[fid] = FeaturePoint(fid, free[fid].copy())
         else:
-            part, i = pts[fid]
-            fps[fid] = FeaturePoint(fid, parts[part].vertices[i].copy(), part, i)
+            part, i = p.pts[fid]
+            fps[fid] = FeaturePoint(fid, face.parts[part].vertices[i].copy(), part, i)
     face.feature_points = fps
 
     # Regions.
-    regions = lip_regions(face, sk, up_chain, lo_chain, numbers, local)
+    skin_part = face.parts["skin"]
+    regions = lip_regions(face, p.sk, up_chain, lo_chain, numbers, p.local)
     regions.update(eye_regions)
     regions["mouth_slit_upper"], regions["mouth_slit_lower"] = up_chain, lo_chain
     skin_part.regions = regions
     for sock, named in socket_regions.items():
-        parts[sock].regions = named
+        face.parts[sock].regions = named
     # ICT's skull-rigid vertices, wherever they lie (skin, mouth and eye sockets).
     for name in ("skin", "mouth_socket", "l_eye_socket", "r_eye_socket"):
-        own = local[name]
-        parts[name].regions["skull"] = np.array(sorted(own[int(n)] for n in mesh.rigid if int(n) in own), np.int64)
+        own = p.local[name]
+        face.parts[name].regions["skull"] = np.array(sorted(own[int(n)] for n in mesh.rigid if int(n) in own), np.int64)
     face.fapu, face.fapu_source, face.warnings = resolve_fapu(face, None)
 
 
@@ -397,7 +408,7 @@ def lip_regions(face: FaceModel, sk: _Skin, up_chain, lo_chain, numbers, local) 
     jaw = (v[:, 1] < y83 - 0.3) & (v[:, 1] > fp["2.1"][1] - 0.6) & (np.abs(v[:, 0]) <= half) & (v[:, 2] > gonion_z)
     out["jaw"] = np.flatnonzero(jaw & ~np.isin(np.arange(len(v)), out["lower_lip"]))
     sock = face.parts["mouth_socket"]
-    g = mesh_graph(sock.vertices, sock.faces)
+    g = edge_graph(sock.vertices, sock.faces)
     sock_local = {int(n): i for i, n in enumerate(numbers["mouth_socket"])}
     su = np.array([sock_local[int(numbers["skin"][i])] for i in up_chain])
     sl = np.array([sock_local[int(numbers["skin"][i])] for i in lo_chain])

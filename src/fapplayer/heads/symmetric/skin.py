@@ -15,6 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ...geometry import smoothstep
+from ...meshgraph import triangle_edges
 from . import shape as S
 
 N_COLUMNS = 192
@@ -185,62 +187,21 @@ def build_skin() -> SkinGrid:
     eye_l = np.arange(ci + 1, co)
     eye_cols = {"l": eye_l, "r": np.sort(n - eye_l)}
     slit_cols = {mouth_row: np.sort(mouth_cols), eye_row: np.sort(np.concatenate([eye_l, n - eye_l]))}
-
-    # Vertex table: grid rows, then the two poles, then the upper copies of the slit rows.
-    rows = [np.repeat(np.arange(m), n), np.array([-1, m])]
-    cols = [np.tile(np.arange(n), m), np.array([0, 0])]
-    upper = [np.zeros(m * n + 2, bool)]
-    for r, cs in slit_cols.items():
-        rows.append(np.full(len(cs), r))
-        cols.append(cs)
-        upper.append(np.ones(len(cs), bool))
-    row = np.concatenate(rows)
-    col = np.concatenate(cols)
-    upper_copy = np.concatenate(upper)
+    row, col, upper_copy, grid, grid_up = _vertex_table(n, m, slit_cols)
     top_pole, bottom_pole = m * n, m * n + 1
-    grid = np.arange(m * n).reshape(m, n)
-    grid_up = grid.copy()  # the vertex a quad *above* a row uses
-    k = m * n + 2
-    for r, cs in slit_cols.items():
-        grid_up[r, cs] = np.arange(k, k + len(cs))
-        k += len(cs)
 
     th = np.where(row >= 0, theta[col], 0.0)
     ph = np.where(row == -1, 0.0, np.where(row == m, 3.0, urow[np.clip(row, 0, m - 1)]))
-
-    # Eyes: margins on the lid sphere, tangent to the iris above and below the pupil.
-    eye = S.EYE_CENTER
-    x_in, x_out = eye[0] - EYE_CORNER_DX[0], eye[0] + EYE_CORNER_DX[1]
-
-    def almond(x, height):
-        u = np.clip((x - x_in) / (x_out - x_in), 0.0, 1.0)
-        u0 = (eye[0] - x_in) / (x_out - x_in)
-        # A smooth bump that is 1 exactly at the pupil's x and 0 at both corners.
-        left = np.sin(0.5 * np.pi * np.clip(u / u0, 0, 1))
-        right = np.sin(0.5 * np.pi * np.clip((1 - u) / (1 - u0), 0, 1))
-        return eye[1] + height * np.where(u <= u0, left, right) ** 1.5
-
-    eye_phi0 = EYE_ROW_U
-    d_up = np.zeros(n)
-    d_lo = np.zeros(n)
-    # Solved on the left eye (corners included: both margins meet there at the pupil height),
-    # copied to the mirrored columns of the right eye.
-    cs = np.arange(ci, co + 1)
-    t = theta[cs]
-    start = np.full(len(cs), eye_phi0)
-    up = _lid_margin_u(t, lambda x: almond(x, S.IRIS_RADIUS), start - 0.25, start + 0.05)
-    lo = _lid_margin_u(t, lambda x: almond(x, -S.IRIS_RADIUS), start - 0.05, start + 0.25)
-    d_up[cs] = d_up[n - cs] = up - eye_phi0
-    d_lo[cs] = d_lo[n - cs] = lo - eye_phi0
+    d_up, d_lo = _lid_offsets(theta, ci, co, n)
     # Rows near the slit follow the margins with a smoothstep falloff (no folds: L > 1.5 |D|).
     span_up = 3.0 * np.max(np.abs(d_up))
     span_lo = 3.0 * np.max(np.abs(d_lo))
     grid_rows = (row >= 0) & (row < m)
-    dist = ph - eye_phi0
+    dist = ph - EYE_ROW_U
     s_up = np.clip(-dist / span_up, 0.0, 1.0)
     s_lo = np.clip(dist / span_lo, 0.0, 1.0)
-    f_up = 1.0 - s_up * s_up * (3.0 - 2.0 * s_up)
-    f_lo = 1.0 - s_lo * s_lo * (3.0 - 2.0 * s_lo)
+    f_up = 1.0 - smoothstep(s_up)
+    f_lo = 1.0 - smoothstep(s_lo)
     cc = np.where(grid_rows, col, 0)
     above = grid_rows & ((row < eye_row) | ((row == eye_row) & upper_copy))
     below = grid_rows & ((row > eye_row) | ((row == eye_row) & ~upper_copy))
@@ -256,6 +217,7 @@ def build_skin() -> SkinGrid:
     d = directions(th[in_mouth], np.full(len(lift), 0.5 * np.pi))
     verts[in_mouth] = o + S.cast_rays(o, d)[:, None] * d
     # The margins are exactly on the lid sphere; above and below the pupil exactly tangent.
+    eye = S.EYE_CENTER
     for side, sign in (("l", 1.0), ("r", -1.0)):
         for is_up, height in ((True, S.IRIS_RADIUS), (False, -S.IRIS_RADIUS)):
             lid_col = cl if side == "l" else n - cl
@@ -265,19 +227,80 @@ def build_skin() -> SkinGrid:
     verts[top_pole] = surface(np.array([0.0]), np.array([0.0]))[0]
     verts[bottom_pole] = surface(np.array([0.0]), np.array([3.0]))[0]
 
-    # Mirror map, and exact mirror symmetry (the field is symmetric; this removes rounding).
-    code = ((row + 1) * n + np.where((row >= 0) & (row < m), col, 0)) * 2 + upper_copy
-    lookup = np.full(int(code.max()) + 1, -1)
-    lookup[code] = np.arange(len(code))
-    mcol = np.where((row >= 0) & (row < m), mirror_col[col], 0)
-    mirror = lookup[((row + 1) * n + mcol) * 2 + upper_copy]
+    # Exact mirror symmetry (the field is symmetric; this removes rounding).
+    mirror = _mirror_map(row, col, upper_copy, np.zeros(len(row), int), n, m, mirror_col)
     left = verts[:, 0] > 0
     verts[mirror[left]] = verts[left] * np.array([-1.0, 1.0, 1.0])
     verts[mirror == np.arange(len(verts)), 0] = 0.0
 
     faces = _triangulate(grid, grid_up, top_pole, bottom_pole, theta)
+    verts, faces, row, col, upper_copy, curl = _lip_curls(verts, faces, row, col, upper_copy, grid, grid_up,
+                                                          mouth_row, cm, theta)
+    mirror = _mirror_map(row, col, upper_copy, curl, n, m, mirror_col)
+    return SkinGrid(verts, faces, row, col, upper_copy, mirror, theta, urow, mouth_row,
+                    mouth_cols, (cm, n - cm), eye_row, eye_cols, {"l": (ci, co), "r": (n - ci, n - co)},
+                    {"l": cl, "r": n - cl}, grid, grid_up, (top_pole, bottom_pole), curl)
+
+
+def _vertex_table(n: int, m: int, slit_cols: dict[int, np.ndarray]):
+    """(row, col, upper_copy, grid, grid_up): grid rows, then the two poles, then the upper
+    copies of the slit rows; grid_up is the vertex a quad *above* a row uses."""
+    rows = [np.repeat(np.arange(m), n), np.array([-1, m])]
+    cols = [np.tile(np.arange(n), m), np.array([0, 0])]
+    upper = [np.zeros(m * n + 2, bool)]
+    for r, cs in slit_cols.items():
+        rows.append(np.full(len(cs), r))
+        cols.append(cs)
+        upper.append(np.ones(len(cs), bool))
+    grid = np.arange(m * n).reshape(m, n)
+    grid_up = grid.copy()
+    k = m * n + 2
+    for r, cs in slit_cols.items():
+        grid_up[r, cs] = np.arange(k, k + len(cs))
+        k += len(cs)
+    return np.concatenate(rows), np.concatenate(cols), np.concatenate(upper), grid, grid_up
+
+
+def _lid_offsets(theta: np.ndarray, ci: int, co: int, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Per column, how far the upper and lower margins leave the eye row: margins on the lid
+    sphere, tangent to the iris above and below the pupil, solved on the left eye (corners
+    included: both margins meet there at the pupil's height) and copied to the mirrored columns."""
+    eye = S.EYE_CENTER
+    x_in, x_out = eye[0] - EYE_CORNER_DX[0], eye[0] + EYE_CORNER_DX[1]
+
+    def almond(x, height):
+        u = np.clip((x - x_in) / (x_out - x_in), 0.0, 1.0)
+        u0 = (eye[0] - x_in) / (x_out - x_in)
+        # A smooth bump that is 1 exactly at the pupil's x and 0 at both corners.
+        left = np.sin(0.5 * np.pi * np.clip(u / u0, 0, 1))
+        right = np.sin(0.5 * np.pi * np.clip((1 - u) / (1 - u0), 0, 1))
+        return eye[1] + height * np.where(u <= u0, left, right) ** 1.5
+
+    d_up, d_lo = np.zeros(n), np.zeros(n)
+    cs = np.arange(ci, co + 1)
+    t = theta[cs]
+    start = np.full(len(cs), EYE_ROW_U)
+    up = _lid_margin_u(t, lambda x: almond(x, S.IRIS_RADIUS), start - 0.25, start + 0.05)
+    lo = _lid_margin_u(t, lambda x: almond(x, -S.IRIS_RADIUS), start - 0.05, start + 0.25)
+    d_up[cs] = d_up[n - cs] = up - EYE_ROW_U
+    d_lo[cs] = d_lo[n - cs] = lo - EYE_ROW_U
+    return d_up, d_lo
+
+
+def _mirror_map(row, col, upper_copy, curl, n: int, m: int, mirror_col: np.ndarray) -> np.ndarray:
+    """Each vertex's mirror image: same row, lip copy and curl row, mirrored column."""
+    on_grid = (row >= 0) & (row < m)
+    code = (((row + 1) * n + np.where(on_grid, col, 0)) * 2 + upper_copy) * 8 + curl
+    lookup = np.full(int(code.max()) + 1, -1)
+    lookup[code] = np.arange(len(code))
+    mcol = np.where(on_grid, mirror_col[col], 0)
+    return lookup[(((row + 1) * n + mcol) * 2 + upper_copy) * 8 + curl]
+
+
+def _lip_curls(verts, faces, row, col, upper_copy, grid, grid_up, mouth_row: int, cm: int, theta):
+    """The lips' inner surfaces: rows curling back into the mouth from each slit row."""
+    n = grid.shape[1]
     curl = np.zeros(len(verts), int)
-    # The lips' inner surfaces: rows curling back into the mouth from each slit row.
     order = np.concatenate([np.arange(n - cm + 1, n), np.arange(0, cm)])  # right to left
     corners = (grid[mouth_row, n - cm], grid[mouth_row, cm])
     taper = np.sqrt(np.clip(1.0 - (theta[order] / theta[cm]) ** 2, 0.0, 1.0))
@@ -299,21 +322,15 @@ def build_skin() -> SkinGrid:
             prev = cur
         new_faces = np.concatenate(new_faces)
         # Wind the curl like the lip it hangs from: it must not repeat one of its directed edges.
+        n_verts = len(verts)
+
         def directed(f):
-            e = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])
-            return e[:, 0] * len(verts) + e[:, 1]
+            e = triangle_edges(f)
+            return e[:, 0] * n_verts + e[:, 1]
         if np.isin(directed(new_faces), directed(faces)).any():
             new_faces = new_faces[:, ::-1]
         faces = np.concatenate([faces, new_faces])
-    # Mirror of the curl rows: same lip, same curl row, mirrored column.
-    code = (((row + 1) * n + np.where((row >= 0) & (row < m), col, 0)) * 2 + upper_copy) * 8 + curl
-    lookup = np.full(int(code.max()) + 1, -1)
-    lookup[code] = np.arange(len(code))
-    mcol = np.where((row >= 0) & (row < m), mirror_col[col], 0)
-    mirror = lookup[(((row + 1) * n + mcol) * 2 + upper_copy) * 8 + curl]
-    return SkinGrid(verts, faces, row, col, upper_copy, mirror, theta, urow, mouth_row,
-                    mouth_cols, (cm, n - cm), eye_row, eye_cols, {"l": (ci, co), "r": (n - ci, n - co)},
-                    {"l": cl, "r": n - cl}, grid, grid_up, (top_pole, bottom_pole), curl)
+    return verts, faces, row, col, upper_copy, curl
 
 
 def _triangulate(grid, grid_up, top_pole, bottom_pole, theta) -> np.ndarray:

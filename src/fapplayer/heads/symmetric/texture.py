@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 from PIL import Image
 
+from ...geometry import smoothstep
 from . import shape as S
 from .skin import SkinGrid
 
@@ -26,9 +27,9 @@ CORNER_RGB = np.array([0.55, 0.36, 0.32])
 CREASE_RGB = np.array([0.62, 0.44, 0.38])
 
 
-def _smooth(edge0, edge1, x):
-    t = np.clip((x - edge0) / (edge1 - edge0), 0.0, 1.0)
-    return t * t * (3.0 - 2.0 * t)
+def _ramp(edge0, edge1, x):
+    """0 at edge0, 1 at edge1, smoothstep between."""
+    return smoothstep((x - edge0) / (edge1 - edge0))
 
 
 def _column_order(theta: np.ndarray) -> np.ndarray:
@@ -47,22 +48,22 @@ def skin_colour(p: np.ndarray, lash: np.ndarray) -> np.ndarray:
     x, y, z = p.T
     ax = np.abs(x)
     rgb = np.tile(SKIN_RGB, (len(p), 1))
-    front = _smooth(20.0, 50.0, z)
+    front = _ramp(20.0, 50.0, z)
     # A little warmth on the cheeks, nose tip and ears' side of the face.
     blush = np.exp(-(((ax - 38.0) / 15.0) ** 2 + ((y + 30.0) / 15.0) ** 2)) * 0.22 \
-        + np.exp(-((ax / 9.0) ** 2 + ((y + 30.0) / 8.0) ** 2)) * 0.25 * _smooth(95.0, 105.0, z)
+        + np.exp(-((ax / 9.0) ** 2 + ((y + 30.0) / 8.0) ** 2)) * 0.25 * _ramp(95.0, 105.0, z)
     rgb += (BLUSH_RGB - SKIN_RGB) * (blush * front)[:, None]
     # Lips: between the vermilion borders, soft-edged (0.6 mm).
     up = S.lip_border(x, True)
     lo = S.lip_border(x, False)
-    lip = _smooth(-0.6, 0.6, up - y) * _smooth(-0.6, 0.6, y - lo)
-    lip *= _smooth(S.MOUTH_CORNER_X + 2.0, S.MOUTH_CORNER_X + 0.5, ax) * _smooth(60.0, 75.0, z)
+    lip = _ramp(-0.6, 0.6, up - y) * _ramp(-0.6, 0.6, y - lo)
+    lip *= _ramp(S.MOUTH_CORNER_X + 2.0, S.MOUTH_CORNER_X + 0.5, ax) * _ramp(60.0, 75.0, z)
     rgb += (LIP_RGB - rgb) * lip[:, None]
     # Eyebrows: a band over each eye, dense at the inner end, thinning toward the tail.
     centre, half = S.brow_line(ax)
-    inside = _smooth(BROW_X_SOFT, 0.0, np.abs(y - centre) - half)
-    along = _smooth(S.BROW_X[0] - 1.0, S.BROW_X[0] + 3.0, ax) * _smooth(S.BROW_X[1] + 1.0, S.BROW_X[1] - 4.0, ax)
-    brow = (0.8 + 0.15 * _grain(p, 1.0)) * inside * along * _smooth(55.0, 70.0, z)
+    inside = _ramp(BROW_X_SOFT, 0.0, np.abs(y - centre) - half)
+    along = _ramp(S.BROW_X[0] - 1.0, S.BROW_X[0] + 3.0, ax) * _ramp(S.BROW_X[1] + 1.0, S.BROW_X[1] - 4.0, ax)
+    brow = (0.8 + 0.15 * _grain(p, 1.0)) * inside * along * _ramp(55.0, 70.0, z)
     rgb += (BROW_RGB - rgb) * brow[:, None]
     # Mouth corners: a little shadow where the lips tuck in.
     corner = np.exp(-(((ax - S.MOUTH_CORNER_X - 0.5) / 2.2) ** 2 + ((y - S.MOUTH_Y) / 1.8) ** 2))
@@ -70,12 +71,12 @@ def skin_colour(p: np.ndarray, lash: np.ndarray) -> np.ndarray:
     # Short-cropped hair above the hairline (its edge a little irregular).
     azimuth = np.arctan2(ax, z)
     edge = S.hairline(azimuth) + 1.2 * np.sin(9.0 * azimuth) + 0.8 * np.sin(23.0 * azimuth + 1.0)
-    hair = _smooth(-2.5, 2.5, y - edge) * (0.86 + 0.1 * _grain(p, 1.7))
+    hair = _ramp(-2.5, 2.5, y - edge) * (0.86 + 0.1 * _grain(p, 1.7))
     rgb += (HAIR_RGB - rgb) * np.clip(hair, 0.0, 1.0)[:, None]
     # Nostrils: dark inside the carved openings under the nose.
     pa = np.column_stack([ax, y, z])
     nostril = S.nostril_depth(pa)
-    rgb += (NOSTRIL_RGB - rgb) * 0.7 * _smooth(-0.3, 1.0, nostril)[:, None]
+    rgb += (NOSTRIL_RGB - rgb) * 0.7 * _ramp(-0.3, 1.0, nostril)[:, None]
     rgb += (LASH_RGB - rgb) * lash[:, None]
     return np.clip(rgb, 0.0, 1.0)
 
@@ -117,8 +118,8 @@ def skin_texture(g: SkinGrid, vertices: np.ndarray) -> tuple[Image.Image, np.nda
     vv = v.ravel()
     d_up = np.linalg.norm(pos - margin_up, axis=1)
     d_lo = np.linalg.norm(pos - margin_lo, axis=1)
-    lash = np.where(in_eye & (vv <= er), 0.9 * _smooth(1.3, 0.2, d_up), 0.0)
-    lash = np.maximum(lash, np.where(in_eye & (vv >= er), 0.45 * _smooth(0.8, 0.1, d_lo), 0.0))
+    lash = np.where(in_eye & (vv <= er), 0.9 * _ramp(1.3, 0.2, d_up), 0.0)
+    lash = np.maximum(lash, np.where(in_eye & (vv >= er), 0.45 * _ramp(0.8, 0.1, d_lo), 0.0))
     rgb = skin_colour(pos, lash)
     # The upper lid's crease, a soft shadow a few millimetres above the margin.
     across = np.exp(-(((np.abs(pos[:, 0]) - S.EYE_CENTER[0]) / 8.0) ** 4))  # fades at the corners
