@@ -4,6 +4,8 @@
     .pho / TextGrid (readers.py) --> phones with times
     phones --table (phones.py, data/phoneme_visemes.csv)--> viseme segments
     segments --coarticulation (coarticulation.py)--> FapStream (FAP 1 + mouth FAPs [+ FAP 2])
+    Chinese text --pinyin (chinese.py)--> parts, each with its voice --> eSpeak NG
+    speech (+ the audio's pitch and energy) --life (life.py)--> blinks, gaze, head, brows
 
 The stream is face-independent (FAPU units) and standard: `fapplayer.stream.write_fap` writes
 it in the 68-flag form. `fapplayer say` and `fapplayer visemes` are built on `text_stream` and
@@ -17,33 +19,61 @@ from typing import BinaryIO
 
 from ..stream import FapStream
 from .coarticulation import CLASSES, MOUTH_FAPS, speech_stream
-from .espeak import DEFAULT_VOICE, RATE_NORMAL, Speech, available, synthesize
+from . import chinese
+from .espeak import DEFAULT_VOICE, RATE_NORMAL, Part, Speech, available, sample_rate, synthesize, synthesize_parts
+from .life import Cues, Life, Prosody, add_life, speech_cues
 from .phones import ALPHABETS, FALLBACK_VISEME, TABLE, Phone, Segment, guess_alphabet, lookup, to_segments
 from .readers import read_pho, read_phones, read_textgrid
 
 __all__ = [
-    "ALPHABETS", "CLASSES", "DEFAULT_VOICE", "FALLBACK_VISEME", "MOUTH_FAPS", "RATE_NORMAL", "TABLE", "Phone",
-    "Segment", "Speech", "available", "guess_alphabet", "lookup", "phones_stream", "read_pho", "read_phones",
-    "read_textgrid", "speech_stream", "synthesize", "text_stream", "to_segments",
+    "ALPHABETS", "CLASSES", "DEFAULT_VOICE", "FALLBACK_VISEME", "MOUTH_FAPS", "RATE_NORMAL", "TABLE", "Cues", "Life",
+    "Part", "Phone", "Prosody", "Segment", "Speech", "add_life", "available", "guess_alphabet", "lookup",
+    "phones_stream", "read_pho", "read_phones", "read_textgrid", "speech_cues", "speech_stream", "synthesize",
+    "synthesize_parts", "text_stream", "to_segments",
 ]
 
 
 def phones_stream(phones: Sequence[Phone], fps: float = 25.0, *, alphabet: str | None = None,
-                  expression: tuple[int, float] | None = None, duration: float | None = None) -> FapStream:
-    """The FAP stream of timed phones (alphabet guessed when not given; unknown phonemes in its warnings)."""
+                  expression: tuple[int, float] | None = None, duration: float | None = None,
+                  life: int | None = None) -> FapStream:
+    """The FAP stream of timed phones (alphabet guessed when not given; unknown phonemes in its warnings).
+
+    `life`: a seed, to add blinks, gaze, head motion and brow raises (speech/life.py); None: mouth only."""
     if alphabet is None:
         alphabet = guess_alphabet(p.label for p in phones)
     notes: list[str] = []
-    stream = speech_stream(to_segments(phones, alphabet, notes), fps, duration=duration, expression=expression)
+    segments = to_segments(phones, alphabet, notes)
+    stream = speech_stream(segments, fps, duration=duration, expression=expression)
     stream.warnings.extend(notes)
+    if life is not None:
+        stream, _ = add_life(stream, speech_cues(segments, stream.duration if duration is None else duration), life)
     return stream
 
 
-def text_stream(text: str, wav: str | os.PathLike | BinaryIO | None = None, *, voice: str = DEFAULT_VOICE,
-                rate: int = RATE_NORMAL, fps: float = 25.0,
-                expression: tuple[int, float] | None = None) -> tuple[FapStream, Speech]:
-    """Speak `text` with eSpeak NG (samples to `wav`) and make its FAP stream, as long as the audio."""
-    speech = synthesize(text, wav, voice=voice, rate=rate)
-    stream = phones_stream(speech.phones, fps, alphabet=speech.alphabet, expression=expression,
-                           duration=speech.duration)
+def text_stream(text: str, wav: str | os.PathLike | BinaryIO | None = None, *, voice: str | None = None,
+                rate: int = RATE_NORMAL, fps: float = 25.0, expression: tuple[int, float] | None = None,
+                life: int | None = None) -> tuple[FapStream, Speech]:
+    """Speak `text` with eSpeak NG (samples to `wav`) and make its FAP stream, as long as the audio.
+
+    `voice` None: Mandarin for Han text (without kana or hangul), else DEFAULT_VOICE. Chinese text
+    is spoken in parts (speech/chinese.py). `life`: a seed, to add blinks, gaze, head motion and
+    brow raises that follow the speech and its pitch (speech/life.py); None: the mouth only."""
+    voice = chinese.auto_voice(text, DEFAULT_VOICE) if voice is None else voice
+    parts = chinese.plan(text, voice)
+    prosody: list[Prosody] = []
+
+    def listen(data: bytes) -> None:
+        if not prosody:
+            prosody.append(Prosody(sample_rate()))
+        prosody[0].feed(data)
+
+    speech = synthesize_parts(parts, wav, rate=rate, voice=voice, on_samples=listen if life is not None else None)
+    notes: list[str] = []
+    segments = to_segments(speech.phones, speech.alphabet, notes)
+    stream = speech_stream(segments, fps, duration=speech.duration, expression=expression)
+    stream.warnings.extend(notes + chinese.script_warnings(parts) + speech.warnings)
+    if life is not None:
+        tracks = prosody[0].tracks() if prosody else None
+        cues = speech_cues(segments, speech.duration, clause_ends=speech.clause_ends, prosody=tracks)
+        stream, _ = add_life(stream, cues, life)
     return stream, speech

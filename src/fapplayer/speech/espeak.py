@@ -13,9 +13,15 @@ line (no timings), `espeak-ng-python` is a source-only C extension whose phoneme
 through an invalid `Py_BuildValue` format ("#s"), `espeak-py` ships its own library for one
 Python version.
 
-Samples go straight to the caller's WAV file as they come, so a long text never sits in
-memory; only the events are kept. eSpeak NG keeps global state: one synthesis at a time
-(a module lock).
+Samples go straight to the caller's WAV file (and to a listener, which may measure them) as
+they come, so a long text never sits in memory; only the events are kept. eSpeak NG keeps
+global state: one synthesis at a time (a module lock).
+
+A text may be spoken in parts, each by its own voice (`Part`; speech/chinese.py cuts Chinese
+text so): the parts follow each other in one WAV file, their events shifted by the audio before
+them, and every part is read in IPA unless all are English. Where eSpeak NG itself switches
+language inside a part (its "(en)" phoneme marks), the words it switched on are kept in
+`Speech.switches`, named as the user wrote them.
 """
 from __future__ import annotations
 
@@ -23,6 +29,7 @@ import ctypes
 import os
 import threading
 import wave
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import BinaryIO
 
@@ -124,6 +131,11 @@ def _library() -> ctypes.CDLL:
     return lib
 
 
+def sample_rate() -> int | None:
+    """The sample rate eSpeak NG was started with (None before its first synthesis)."""
+    return _state["sample_rate"]
+
+
 def version() -> str:
     """eSpeak NG's version string, e.g. "1.51"."""
     return _library().espeak_Info(None).decode("utf-8", "replace")
@@ -153,6 +165,24 @@ def _select_voice(lib: ctypes.CDLL, voice: str) -> str:
     return languages[1:].decode("utf-8", "replace") if languages else voice
 
 
+@dataclass(frozen=True)
+class Part:
+    """A piece of text as eSpeak NG gets it, with the voice that speaks it.
+
+    `spans` maps ranges of `text` to what they stand for in the user's text (a pinyin syllable
+    to its character), so that eSpeak NG's words can be named as the user wrote them.
+    """
+
+    text: str
+    voice: str
+    spans: tuple[tuple[int, int, str], ...] = ()
+
+    def source_of(self, start: int, end: int) -> str:
+        """The user's text for the range [start, end) of `text`."""
+        picked = [s for a, b, s in self.spans if a < end and b > start]
+        return "".join(picked) if picked else self.text[start:end]
+
+
 @dataclass
 class Speech:
     """What eSpeak NG said: phones with their times (seconds), the words, and the audio's length."""
@@ -166,6 +196,22 @@ class Speech:
     words: list[tuple[float, str]] = field(default_factory=list)  # (start in s, word) as eSpeak NG groups them
     events: list[tuple[float, str]] = field(default_factory=list)  # raw phoneme events (s, name)
     clause_ends: list[float] = field(default_factory=list)  # eSpeak NG's end-of-clause events (s)
+    switches: list[tuple[str, str]] = field(default_factory=list)  # (language, word) eSpeak NG switched on
+    parts: list[Part] = field(default_factory=list)  # what was spoken, by which voice
+
+    @property
+    def warnings(self) -> list[str]:
+        """One line naming the words eSpeak NG read in another language than their part's voice."""
+        if not self.switches:
+            return []
+        words: dict[str, list[str]] = {}
+        for language, word in self.switches:
+            if word not in words.setdefault(language, []):
+                words[language].append(word)
+        said = "; ".join(f"as {language}: " + " ".join(repr(w) for w in ws[:10]) + (" ..." if len(ws) > 10 else "")
+                         for language, ws in words.items())
+        return [f"eSpeak NG switched language on {len(self.switches)} word(s) ({said}): its {self.voice} voice "
+                "does not read them"]
 
     @property
     def duration(self) -> float:
@@ -174,24 +220,48 @@ class Speech:
 
 
 def synthesize(text: str, wav: str | os.PathLike | BinaryIO | None = None, *, voice: str = DEFAULT_VOICE,
-               rate: int = RATE_NORMAL) -> Speech:
+               rate: int = RATE_NORMAL, on_samples: Callable[[bytes], None] | None = None) -> Speech:
     """Speak `text` with eSpeak NG: samples to `wav` (a path or binary file; None: discarded), phones returned."""
-    if not text or not text.strip():
+    return synthesize_parts([Part(text, voice)], wav, rate=rate, on_samples=on_samples, voice=voice)
+
+
+def synthesize_parts(parts: Sequence[Part], wav: str | os.PathLike | BinaryIO | None = None, *,
+                     rate: int = RATE_NORMAL, on_samples: Callable[[bytes], None] | None = None,
+                     voice: str | None = None) -> Speech:
+    """Speak the parts one after the other, each with its voice, into one WAV; `voice` names the whole."""
+    text = "".join(p.text for p in parts)
+    if not parts or not text.strip():
         raise SpeechError("nothing to say: the text is empty")
     if not RATE_MINIMUM <= int(rate) <= RATE_MAXIMUM:
         raise SpeechError(f"--rate must be {RATE_MINIMUM} to {RATE_MAXIMUM} words per minute, got {rate}")
-    data = text.encode("utf-8")
-    if b"\0" in data:
+    if "\0" in text:
         raise SpeechError("the text holds a NUL character")
+    voice = parts[0].voice if voice is None else voice
     with _lock:
         lib = _library()
-        language = _initialize_for(lib, voice)
-        alphabet = "espeak-en" if language.split("-")[0] == "en" else "ipa"
+        languages = [_initialize_for(lib, v, ipa=False) for v in dict.fromkeys(p.voice for p in parts)]
+        english = all(lang.split("-")[0] == "en" for lang in languages)
+        alphabet = "espeak-en" if english else "ipa"
+        _initialize(lib, ipa=not english)
         sample_rate = _state["sample_rate"]
-        lib.espeak_SetParameter(_RATE, int(rate), 0)
         writer, close = _open_wave(wav, sample_rate)
+        events, words, ends, switches = [], [], [], []
+        n_samples = 0
+        language = None
         try:
-            events, words, ends, n_samples = _run(lib, data, text, writer)
+            for part in parts:
+                if not part.text.strip():
+                    continue
+                part_language = _select_voice(lib, part.voice)
+                language = language or part_language
+                lib.espeak_SetParameter(_RATE, int(rate), 0)
+                offset = n_samples / sample_rate
+                run = _run(lib, part, writer, on_samples, part_language)
+                events += [(t + offset, name) for t, name in run.events]
+                words += [(t + offset, w) for t, w in run.words]
+                ends += [t + offset for t in run.ends]
+                switches += run.switches
+                n_samples += run.n_samples
         finally:
             if close:
                 writer.close()
@@ -199,14 +269,16 @@ def synthesize(text: str, wav: str | os.PathLike | BinaryIO | None = None, *, vo
     if not any(p.label not in _PAUSES for p in phones):
         raise SpeechError(f"nothing to say: eSpeak NG found no speech sounds in {text[:40]!r}")
     return Speech(phones=phones, alphabet=alphabet, sample_rate=sample_rate, n_samples=n_samples, voice=voice,
-                  language=language, words=words, events=events, clause_ends=ends)
+                  language=language or voice, words=words, events=events, clause_ends=ends, switches=switches,
+                  parts=list(parts))
 
 
-def _initialize_for(lib: ctypes.CDLL, voice: str) -> str:
-    """Initialise in the event mode the voice's language needs, select the voice; its language."""
+def _initialize_for(lib: ctypes.CDLL, voice: str, ipa: bool | None = None) -> str:
+    """Initialise in the event mode the voice's language needs (or `ipa` says), select the voice; its language."""
     _initialize(lib, ipa=False)
     language = _select_voice(lib, voice)
-    if language.split("-")[0] != "en":
+    wanted = language.split("-")[0] != "en" if ipa is None else ipa
+    if wanted:
         _initialize(lib, ipa=True)  # a new initialisation forgets the voice
         _select_voice(lib, voice)
     return language
@@ -223,36 +295,62 @@ def _open_wave(wav, sample_rate: int):
     return w, True
 
 
-def _run(lib: ctypes.CDLL, data: bytes, text: str, writer) -> tuple[list, list, list, int]:
-    events: list[tuple[float, str]] = []
-    words: list[tuple[float, str]] = []
-    ends: list[float] = []
-    count = [0]
+@dataclass
+class _Run:
+    events: list[tuple[float, str]] = field(default_factory=list)
+    words: list[tuple[float, str]] = field(default_factory=list)
+    ends: list[float] = field(default_factory=list)
+    switches: list[tuple[str, str]] = field(default_factory=list)
+    n_samples: int = 0
+
+
+def _run(lib: ctypes.CDLL, part: Part, writer, on_samples, language: str) -> _Run:
+    run = _Run()
     failure: list[BaseException] = []
+    # "zh-cmn" is at home in "(cmn)": a mark names the language by one of the voice's tags.
+    own = set(language.lower().split("-"))
+    state = {"language": language, "word": None, "flagged": False}
+
+    def flag_word() -> None:
+        if state["word"] is not None and state["flagged"]:
+            run.switches.append((state["language_of_word"], state["word"]))
 
     def callback(samples, n, event_list) -> int:
         try:
             if samples and n > 0:
+                data = ctypes.string_at(samples, 2 * n)
                 if writer is not None:
-                    writer.writeframesraw(ctypes.string_at(samples, 2 * n))
-                count[0] += n
+                    writer.writeframesraw(data)
+                if on_samples is not None:
+                    on_samples(data)
+                run.n_samples += n
             i = 0
             while event_list[i].type != _EVENT_LIST_TERMINATED:
                 e = event_list[i]
                 if e.type == _EVENT_PHONEME:
-                    events.append((e.audio_position / 1000.0, bytes(e.id.string).decode("utf-8", "replace")))
+                    name = bytes(e.id.string).decode("utf-8", "replace")
+                    run.events.append((e.audio_position / 1000.0, name))
+                    if name.startswith("(") and name.endswith(")"):
+                        state["language"] = name[1:-1]
+                    elif (name not in _PAUSES and not state["flagged"]
+                          and state["language"].lower().split("-")[0] not in own):
+                        state["flagged"], state["language_of_word"] = True, state["language"]
                 elif e.type == _EVENT_WORD:
+                    flag_word()
                     # text_position counts characters from 1.
                     start = e.text_position - 1
-                    words.append((e.audio_position / 1000.0, text[start:start + e.length]))
+                    word = part.source_of(start, start + e.length).strip()
+                    run.words.append((e.audio_position / 1000.0, word))
+                    state["word"], state["flagged"] = word, False
                 elif e.type == _EVENT_END:
-                    ends.append(e.audio_position / 1000.0)
+                    run.ends.append(e.audio_position / 1000.0)
                 i += 1
             return 0
         except BaseException as exc:  # noqa: BLE001 - raised again after espeak_Synth returns
             failure.append(exc)
             return 1  # abort synthesis
 
+    data = part.text.encode("utf-8")
     c_callback = _SynthCallback(callback)  # kept alive for the whole call
     lib.espeak_SetSynthCallback(c_callback)
     status = lib.espeak_Synth(data, len(data) + 1, 0, _POS_CHARACTER, 0, _CHARS_UTF8, None, None)
@@ -260,7 +358,8 @@ def _run(lib: ctypes.CDLL, data: bytes, text: str, writer) -> tuple[list, list, 
         raise failure[0]
     if status != _EE_OK:
         raise SpeechError(f"eSpeak NG could not synthesise the text (espeak_Synth returned {status})")
-    return events, words, ends, count[0]
+    flag_word()
+    return run
 
 
 #: Names eSpeak NG gives its pauses (mnemonics "_", "_:", "_!", "_|"; IPA and some mnemonics: "").
