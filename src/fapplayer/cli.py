@@ -393,7 +393,7 @@ def _cmd_say(args: argparse.Namespace) -> int:
             wav = Path(keep.enter_context(tempfile.TemporaryDirectory(prefix="fapplayer-say-"))) / "speech.wav"
         # Speech first: it is quick, and a bad text or voice should not wait for the face.
         stream, spoken = speech.text_stream(text, wav, voice=args.voice, rate=args.rate, fps=args.fps,
-                                            expression=expression)
+                                            expression=expression, life=None if args.still else args.seed)
         face = face_from_args(args.face, args.fdp)
         result = play(stream, args.output, face=face, audio=wav if muxed else None, size=size, view=args.view,
                       background=background, backend=args.backend, progress=False if args.quiet else None)
@@ -420,7 +420,8 @@ def _cmd_visemes(args: argparse.Namespace) -> int:
     expression = parse_expression(args.expression) if args.expression else None
     phones = speech.read_phones(args.timings, tier=args.tier)
     alphabet = args.alphabet or speech.guess_alphabet(p.label for p in phones)
-    stream = speech.phones_stream(phones, args.fps, alphabet=alphabet, expression=expression)
+    stream = speech.phones_stream(phones, args.fps, alphabet=alphabet, expression=expression,
+                                  life=args.seed if args.life else None)
     write_fap(stream, args.output)
     for message in stream.warnings:
         print(f"warning: {message}", file=sys.stderr)
@@ -433,12 +434,15 @@ def _cmd_visemes(args: argparse.Namespace) -> int:
 #: What the demo head says about itself (renders/say.mp4).
 SAY_DEMO_TEXT = ("Hello. I am the fapplayer head, and I speak with eSpeak. My lips meet on every p, b and m, "
                  "and for f and v my lower lip touches my upper teeth.")
+#: Twenty characters of Mandarin (renders/say_cmn.mp4): "Hello, I am a talking head; I blink and nod."
+SAY_CMN_TEXT = "你好，我是一个会说话的头像，我会眨眼也会点头。"
 #: Visemes the demo's frame strip shows, each at the middle of its first phone in the text.
 SAY_DEMO_VISEMES = (1, 2, 10, 14, 12, 7, 13, 8)
 
 
 def _say_demo(out, backend: str | None, quiet: bool) -> None:
-    """renders/say.mp4 (the default head saying SAY_DEMO_TEXT) and say_frames.png (a frame strip)."""
+    """renders/say.mp4 and say_cmn.mp4 (the default head speaking English and Mandarin), say_frames.png
+    (mouth close-ups) and say_life.png (a blink and a head turn)."""
     import tempfile
     from pathlib import Path
 
@@ -450,25 +454,51 @@ def _say_demo(out, backend: str | None, quiet: bool) -> None:
 
     face = default_face()
     with tempfile.TemporaryDirectory(prefix="fapplayer-demo-") as tmp:
-        wav = Path(tmp) / "say.wav"
-        stream, spoken = speech.text_stream(SAY_DEMO_TEXT, wav)
-        result = play(stream, out / "say.mp4", face=face, audio=wav, size=(640, 480), backend=backend,
-                      progress=not quiet)
-    print(f"wrote {result.output}: {spoken.duration:.2f} s of speech, {result.frames_written} frames")
+        for text, name in ((SAY_CMN_TEXT, "say_cmn.mp4"), (SAY_DEMO_TEXT, "say.mp4")):
+            wav = Path(tmp) / "say.wav"
+            stream, spoken = speech.text_stream(text, wav, life=0)
+            result = play(stream, out / name, face=face, audio=wav, size=(640, 480), backend=backend,
+                          progress=not quiet)
+            print(f"wrote {result.output}: {spoken.duration:.2f} s of speech ({spoken.language}), "
+                  f"{result.frames_written} frames")
     segments = speech.to_segments(spoken.phones, spoken.alphabet)
     held, highlevel = stream.held_values(), stream.held_highlevel()
+    mouth = held.copy()
+    mouth[:, [k - 1 for k in speech.LIFE_FAPS]] = 0.0  # close-ups of the mouth, at rest otherwise
     cells = []
     for viseme in SAY_DEMO_VISEMES:
         seg = next((s for s in segments if s.viseme == viseme), None)
         if seg is None:
             continue
         f = min(int(round(seg.centre * stream.fps)), stream.n_frames - 1)
-        cells.append((f, SheetCell(f"{f / stream.fps:.2f} s /{seg.label}/ {VISEMES[viseme].name}", held[f],
+        cells.append((f, SheetCell(f"{f / stream.fps:.2f} s /{seg.label}/ {VISEMES[viseme].name}", mouth[f],
                                    {k: int(v[f]) for k, v in highlevel.items()})))
     cells.sort(key=lambda c: c[0])
     sheet, _ = render_mouth_sheet([c for _, c in cells], out / "say_frames.png", face=face, backend=backend,
                                   title=f"Frames of say.mp4: \"{SAY_DEMO_TEXT[:48]}...\"")
     print(f"wrote {sheet}")
+    _life_strip(stream, out / "say_life.png", face, backend)
+
+
+def _life_strip(stream, output, face, backend: str | None) -> None:
+    """A strip of frames of a `say` stream: before, in the middle of and after a blink, and the head
+    turned furthest each way."""
+    import numpy as np
+
+    from .output.sheet import SheetCell, render_sheet
+
+    held, highlevel = stream.held_values(), stream.held_highlevel()
+    closed = held[:, 18]
+    middle = int(np.argmax(closed))
+    yaw = held[:, 48] / 1e5 * 180 / np.pi
+    picks = [(max(middle - 3, 0), "before the blink"), (middle, "blink, lids shut"),
+             (min(middle + 4, stream.n_frames - 1), "after it"),
+             (int(np.argmax(yaw)), "head turned left"), (int(np.argmin(yaw)), "head turned right")]
+    cells = [SheetCell(f"{f / stream.fps:.2f} s {what}" + (f" {abs(yaw[f]):.1f}°" if "head" in what else ""),
+                       held[f], {k: int(v[f]) for k, v in highlevel.items()}) for f, what in sorted(picks)]
+    picture, _ = render_sheet(cells, output, columns=len(cells), size=(200, 240), view="three-quarter", face=face,
+                              backend=backend, title="Frames of say.mp4: a blink, the gaze and the head's turn")
+    print(f"wrote {picture}")
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
@@ -484,7 +514,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
     out = Path(args.out)
     names = ("demo.mp4", "expressions.png", "demo_frames.png", "anatomy.png", "ict_neutral.png",
-             "ict_three_quarter.png", "say.mp4", "say_frames.png")
+             "ict_three_quarter.png", "say.mp4", "say_cmn.mp4", "say_frames.png", "say_life.png")
     check_outputs({f"--out's {name}": out / name for name in names})
     # The stream comes from code, not from streams/, so the demo works from any directory.
     stream = demo_stream()
@@ -604,8 +634,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("say", help="speak a text with eSpeak NG: a talking-head video with the speech muxed in")
     p.add_argument("text", help='what to say (- reads it from standard input)')
     p.add_argument("-o", "--output", required=True, metavar="OUT", help="OUT.mp4, OUT.gif or frames/%%05d.png")
-    p.add_argument("--voice", default="en-us", help="an eSpeak NG voice or language: en-us, en-gb, de, fr, zh... "
-                   "(`espeak-ng --voices`; default en-us)")
+    p.add_argument("--voice", help="an eSpeak NG voice or language: en-us, en-gb, de, fr, cmn, yue... "
+                   "(`espeak-ng --voices`; default cmn for Chinese characters, else en-us)")
     p.add_argument("--rate", type=int, default=175, metavar="WPM", help="words per minute, 80-450 (default 175)")
     p.add_argument("--expression", metavar="NAME:INTENSITY", help="an expression held under the speech (FAP 2), "
                    "e.g. joy:0.6")
@@ -613,6 +643,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--fps", type=float, default=25.0, help="frame rate of the stream and the video (default 25)")
     p.add_argument("--fap", metavar="OUT.fap", help="keep the FAP stream")
     p.add_argument("--wav", metavar="OUT.wav", help="keep the speech audio")
+    p.add_argument("--seed", type=int, default=0, metavar="N", help="draw of the blinks, gaze and head motion "
+                   "(default 0; the same N gives the same stream)")
+    p.add_argument("--still", action="store_true", help="the mouth only: no blinks, gaze or head motion")
     p.set_defaults(func=_cmd_say)
 
     p = sub.add_parser("visemes", help="phoneme timings (MBROLA .pho, Praat TextGrid) -> a .fap stream")
@@ -623,6 +656,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="how the phonemes are written (default: guessed from the labels)")
     p.add_argument("--tier", help="the TextGrid tier of phones (default: the one named phones, or the only one)")
     p.add_argument("--expression", metavar="NAME:INTENSITY", help="an expression held under the speech, e.g. joy:0.6")
+    p.add_argument("--life", action="store_true", help="add blinks, gaze, head motion and brow raises")
+    p.add_argument("--seed", type=int, default=0, metavar="N", help="draw of --life's motions (default 0)")
     p.add_argument("--quiet", action="store_true", help="no summary line")
     p.set_defaults(func=_cmd_visemes)
 

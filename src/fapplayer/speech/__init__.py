@@ -21,12 +21,12 @@ from ..stream import FapStream
 from .coarticulation import CLASSES, MOUTH_FAPS, speech_stream
 from . import chinese
 from .espeak import DEFAULT_VOICE, RATE_NORMAL, Part, Speech, available, sample_rate, synthesize, synthesize_parts
-from .life import Cues, Life, Prosody, add_life, speech_cues
+from .life import LIFE_FAPS, Cues, Life, Prosody, add_life, speech_cues
 from .phones import ALPHABETS, FALLBACK_VISEME, TABLE, Phone, Segment, guess_alphabet, lookup, to_segments
 from .readers import read_pho, read_phones, read_textgrid
 
 __all__ = [
-    "ALPHABETS", "CLASSES", "DEFAULT_VOICE", "FALLBACK_VISEME", "MOUTH_FAPS", "RATE_NORMAL", "TABLE", "Cues", "Life",
+    "ALPHABETS", "CLASSES", "DEFAULT_VOICE", "FALLBACK_VISEME", "LIFE_FAPS", "MOUTH_FAPS", "RATE_NORMAL", "TABLE", "Cues", "Life",
     "Part", "Phone", "Prosody", "Segment", "Speech", "add_life", "available", "guess_alphabet", "lookup",
     "phones_stream", "read_pho", "read_phones", "read_textgrid", "speech_cues", "speech_stream", "synthesize",
     "synthesize_parts", "text_stream", "to_segments",

@@ -43,6 +43,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import SpeechError
 from ..mpeg4 import FAPS
 from ..mpeg4.profiles import VISEME_TABLE
 from ..stream import FapStream
@@ -433,6 +434,8 @@ def make_life(cues: Cues, fps: float, n_frames: int, seed: int = 0, *,
               head_fixed: np.ndarray | None = None) -> Life:
     """The life FAPs of `n_frames` frames (see the module docstring); `head_fixed`: (F, 3) head yaw,
     pitch, roll in degrees another source gives (the eyes compensate for it), else life's own."""
+    if int(seed) != seed or seed < 0:
+        raise SpeechError(f"--seed must be a whole number 0 or more, got {seed}")
     t = np.arange(n_frames) / fps
     streams = [np.random.Generator(np.random.PCG64(s)) for s in np.random.SeedSequence(int(seed)).spawn(5)]
     closure, blinks = blink_track(blink_times(cues, streams[0]), t, fps, streams[1])
