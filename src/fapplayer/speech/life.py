@@ -22,8 +22,8 @@ not already send, what a speaker's face does besides articulating, timed by the 
   reached in POSTURE_TRANSITION) and a nod on every accented syllable, as large as the accent
   is strong (NOD), sometimes with a small turn; everything within HEAD_MAX of rest. There is no
   oscillator anywhere: the head moves when the voice gives it reason to, and rests otherwise;
-- brow raises (FAPs 31-36) on the accents whose pitch stands out (BROW_PITCH_Z), at most one
-  every BROW_GAP.
+- brow raises (FAPs 31-36) on some of the accents whose pitch stands out (BROW_PITCH_Z,
+  BROW_CHANCE), at most one every BROW_GAP.
 
 Accents come from the audio when there is one (`Prosody` measures energy and pitch of the
 samples as eSpeak NG writes them): a vowel's score is a robust z-score of its pitch peak,
@@ -84,8 +84,9 @@ HEAD_MAX = 4.5  # degrees from rest, at most
 
 ACCENT_Z = 0.5  # a vowel whose score passes this is accented
 ACCENT_GAP = 0.30  # s between accents at least
-BROW_PITCH_Z = 1.0  # pitch z-score of an accent that raises the brows (score, without pitch: 1.2)
-BROW_GAP = 1.5  # s
+BROW_PITCH_Z = 1.5  # pitch z-score of an accent that may raise the brows (score, without pitch: 1.2)
+BROW_CHANCE = 0.6  # probability that such an accent does
+BROW_GAP = 2.0  # s
 BROW_RAISE = (60.0, 110.0)  # ENS units at the middle of the brow, drawn
 BROW_SHAPE = (0.12, 0.15, 0.35)  # s rising, held, falling
 BROW_SHARES = {31: 0.8, 32: 0.8, 33: 1.0, 34: 1.0, 35: 0.7, 36: 0.7}
@@ -411,7 +412,7 @@ def brow_track(cues: Cues, t: np.ndarray, rng: np.random.Generator) -> np.ndarra
     out = np.zeros_like(t)
     last = -math.inf
     for accent in cues.accents:
-        if not accent.high or accent.time - last < BROW_GAP:
+        if not accent.high or accent.time - last < BROW_GAP or rng.random() >= BROW_CHANCE:
             continue
         last = accent.time
         amount = rng.uniform(*BROW_RAISE) * (0.6 + 0.4 * accent.strength)
@@ -460,12 +461,14 @@ def make_life(cues: Cues, fps: float, n_frames: int, seed: int = 0, *,
 
 
 def add_life(stream: FapStream, cues: Cues, seed: int = 0) -> tuple[FapStream, Life]:
-    """The stream with life on every FAP it does not send itself (sent in every frame)."""
+    """The stream with life on every FAP it does not send itself (sent in every frame); if it
+    moves the head, the head is left to it and the eyes compensate for its turn."""
     busy = stream.mask.any(axis=0)
     head_fixed = None
-    if busy[[47, 48, 49]].any():
+    if busy[[47, 48, 49]].any():  # the stream moves the head: all of it is the stream's
         held = stream.held_values()
         head_fixed = np.degrees(held[:, [48, 47, 49]] / 1e5)
+        busy[[47, 48, 49]] = True
     life = make_life(cues, stream.fps, stream.n_frames, seed, head_fixed=head_fixed)
     values = stream.values.copy()
     mask = stream.mask.copy()
