@@ -10,7 +10,9 @@ Each round speaks SENTENCE (about 10 s with eSpeak NG's en-us voice at 175 words
   the animation (FAP values -> vertices, its own thread), the render (normals, light, upload,
   draw, read-back) and the encode (writer thread and ffmpeg, overlapped with the rest).
 The target is real time itself: the factor is audio seconds / wall seconds of synthesis +
-play (target > 1, faster than real time). The baseline measured in the same round, just before,
+play (target > 1, faster than real time). `say` adds life (blinks, gaze, head motion) by
+default: each round also says the sentence with `--still`'s stream, just before, and the ratio
+of the two wall times is life's cost on the same machine load. The baseline measured in the same round, just before,
 is bench_play's bare pyrender loop drawing the same face as many times at the same size: its
 frame rate / the stream's fps is the ceiling of any real-time factor on the machine as loaded
 now, and say's frame rate over the bare loop's is what `say` costs beyond drawing. The face is loaded once, before the rounds, as a
@@ -41,11 +43,11 @@ SENTENCE = ("MPEG-4 facial animation was made for talking heads driven by text t
             "with the audio, on any machine.")
 
 
-def one_round(face, size, out: Path) -> dict:
-    """Time one `say` of SENTENCE; returns the seconds of each stage."""
+def one_round(face, size, out: Path, life: int | None = 0) -> dict:
+    """Time one `say` of SENTENCE (life: its seed, None for --still); returns the seconds of each stage."""
     wav = out.with_suffix(".wav")
     t0 = time.perf_counter()
-    stream, spoken = speech.text_stream(SENTENCE, wav)
+    stream, spoken = speech.text_stream(SENTENCE, wav, life=life)
     t1 = time.perf_counter()
     result = play(stream, out, face=face, audio=wav, size=size, progress=False)
     t2 = time.perf_counter()
@@ -72,18 +74,24 @@ def main() -> int:
     with tempfile.TemporaryDirectory() as tmp:
         for k in range(args.rounds):
             bare = bare_loop(face, size, 150)
+            still = one_round(face, size, Path(tmp) / f"still{k}.mp4", life=None)
             r = one_round(face, size, Path(tmp) / f"say{k}.mp4")
             r["bare_fps"], r["say_fps"] = bare, r["frames"] / r["total"]
+            r["life_cost"] = r["total"] / still["total"]
             rounds.append(r)
             print(f"round {k + 1}: {r['audio']:.2f} s of speech in {r['total']:.2f} s: "
-                  f"real-time factor {r['audio'] / r['total']:.2f}; say {r['say_fps']:.1f} frames/s, "
-                  f"bare loop {bare:.1f} frames/s (ratio {r['say_fps'] / bare:.2f})")
+                  f"real-time factor {r['audio'] / r['total']:.2f} ({r['audio'] / still['total']:.2f} with "
+                  f"--still); say {r['say_fps']:.1f} frames/s, bare loop {bare:.1f} frames/s "
+                  f"(ratio {r['say_fps'] / bare:.2f})")
     factors = sorted(r["audio"] / r["total"] for r in rounds)
     median = sorted(rounds, key=lambda r: r["audio"] / r["total"])[len(rounds) // 2]
     print(f"\nsay at {size[0]}x{size[1]} on {face.name!r}, {median['audio']:.2f} s of speech (eSpeak NG "
           f"{speech.espeak.version()}), {median['frames']} frames, {len(rounds)} round(s)")
     print(f"real-time factor (speech s / wall s): median {statistics.median(factors):.2f}, "
           f"range {factors[0]:.2f}-{factors[-1]:.2f} (target > 1)")
+    costs = sorted(r["life_cost"] for r in rounds)
+    print(f"wall time with life / with --still: median {statistics.median(costs):.2f}, "
+          f"range {costs[0]:.2f}-{costs[-1]:.2f}")
     ratios = sorted(r["say_fps"] / r["bare_fps"] for r in rounds)
     print(f"say's frame rate / the bare loop's: median {statistics.median(ratios):.2f}; the bare loop's "
           f"ceiling on the real-time factor now: {median['bare_fps'] / 25:.2f}")
