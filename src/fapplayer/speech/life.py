@@ -287,18 +287,24 @@ def blink_times(cues: Cues, rng: np.random.Generator) -> list[float]:
             t = min(near, key=lambda e: abs(e - t)) + rng.uniform(*PHRASE_END_DELAY)
         times.append(t)
         t += max(BLINK_MIN_GAP, rng.gamma(BLINK_SHAPE, mean / BLINK_SHAPE))
-    times = sorted(_after_long_vowels(times, cues))
-    # The count over the clip within BLINK_RATE_RANGE (a clip of a few seconds may have none).
-    low = math.floor(BLINK_RATE_RANGE[0] * duration / 60.0)
-    high = max(1, math.ceil(BLINK_RATE_RANGE[1] * duration / 60.0))
+    last = duration - 0.35  # a blink must finish inside the clip
+    times = [t for t in sorted(_after_long_vowels(times, cues)) if t <= last]
+    # The count over the clip within BLINK_RATE_RANGE, rounded (a clip of a few seconds may have none).
+    low = round(BLINK_RATE_RANGE[0] * duration / 60.0)
+    high = max(1, round(BLINK_RATE_RANGE[1] * duration / 60.0))
     while len(times) > high:
         gaps = np.diff([0.0] + times + [duration])
         times.pop(int(np.argmin(gaps[:-1] + gaps[1:])))  # the most crowded one
-    while len(times) < low:
-        edges = [0.0] + times + [duration]
+    for _ in range(4 * low):
+        if len(times) >= low:
+            break
+        edges = [0.3] + times + [last]
         k = int(np.argmax(np.diff(edges)))
-        times = sorted(_after_long_vowels(times + [0.5 * (edges[k] + edges[k + 1])], cues))
-    return [t for t in times if t < duration - 0.1]
+        if edges[k + 1] - edges[k] < 2 * BLINK_MIN_GAP:
+            break
+        moved = _after_long_vowels([0.5 * (edges[k] + edges[k + 1])], cues)[0]
+        times = sorted(times + [min(moved, last)])
+    return times
 
 
 def _after_long_vowels(times: list[float], cues: Cues) -> list[float]:
