@@ -454,13 +454,16 @@ def _say_demo(out, backend: str | None, quiet: bool) -> None:
 
     face = default_face()
     with tempfile.TemporaryDirectory(prefix="fapplayer-demo-") as tmp:
-        for text, name in ((SAY_CMN_TEXT, "say_cmn.mp4"), (SAY_DEMO_TEXT, "say.mp4")):
+        # English first: eSpeak NG's timings depend a little on what the process said before.
+        said = {}
+        for text, name in ((SAY_DEMO_TEXT, "say.mp4"), (SAY_CMN_TEXT, "say_cmn.mp4")):
             wav = Path(tmp) / "say.wav"
-            stream, spoken = speech.text_stream(text, wav, life=0)
-            result = play(stream, out / name, face=face, audio=wav, size=(640, 480), backend=backend,
+            said[name] = speech.text_stream(text, wav, life=0)
+            result = play(said[name][0], out / name, face=face, audio=wav, size=(640, 480), backend=backend,
                           progress=not quiet)
-            print(f"wrote {result.output}: {spoken.duration:.2f} s of speech ({spoken.language}), "
+            print(f"wrote {result.output}: {said[name][1].duration:.2f} s of speech ({said[name][1].language}), "
                   f"{result.frames_written} frames")
+    stream, spoken = said["say.mp4"]
     segments = speech.to_segments(spoken.phones, spoken.alphabet)
     held, highlevel = stream.held_values(), stream.held_highlevel()
     mouth = held.copy()
