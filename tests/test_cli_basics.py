@@ -47,7 +47,8 @@ def test_demo_writes_the_video_and_the_readme_pictures(tmp_path):
 
     r = run("demo", "--out", str(tmp_path), "--quiet")
     assert r.returncode == 0, r.stderr
-    said = {"say.mp4", "say_frames.png"} if speech.available() else set()  # eSpeak NG speaks the say demo
+    # eSpeak NG speaks the say demos (English and Mandarin)
+    said = {"say.mp4", "say_cmn.mp4", "say_frames.png", "say_life.png"} if speech.available() else set()
     assert {p.name for p in tmp_path.iterdir()} == {"demo.mp4", "expressions.png", "demo_frames.png", "anatomy.png",
                                                      "ict_neutral.png", "ict_three_quarter.png"} | said
     frames = sum(1 for _ in iio.imiter(tmp_path / "demo.mp4"))

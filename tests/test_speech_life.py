@@ -221,3 +221,19 @@ def test_visemes_life_is_off_by_default(tmp_path, capsys):
     assert on.warnings == [] and off.warnings == []
     write_fap(on, tmp_path / "again.fap")
     assert (tmp_path / "again.fap").read_bytes() == (tmp_path / "on.fap").read_bytes()
+
+
+def test_life_combines_with_an_expression_and_reads_back_without_warnings(tmp_path, face_and_animator):
+    face, animator = face_and_animator
+    stream, _ = speech.text_stream("Good morning. Let me tell you a little about how this face works. "
+                                   "It reads a stream and draws every frame.", expression=(1, 0.6), life=4)
+    assert stream.mask[:, 1].all() and stream.mask[:, 18].all()  # FAP 2 held, lids sent
+    closed = np.flatnonzero(stream.values[:, 18] >= life.BLINK_TOP)
+    assert len(closed)
+    irisd0 = face.fapu.IRISD * 1024
+    for pose in animator.frames(stream, only=closed[:3]):
+        assert np.linalg.norm(pose.feature_point("3.1") - pose.feature_point("3.3")) / irisd0 <= 0.1
+    write_fap(stream, tmp_path / "joy.fap")
+    back = read_fap(tmp_path / "joy.fap")
+    assert back.warnings == []
+    np.testing.assert_array_equal(back.values, stream.values)

@@ -209,7 +209,7 @@ def speech_cues(segments: Sequence[Segment], duration: float, *, clause_ends: It
     sounds = sorted((s.start, s.end) for s in segs if s.viseme != SILENCE and s.end > s.start)
     pauses, t = [], 0.0
     for a, b in sounds:
-        if a - t >= PAUSE or (t == 0.0 and a >= PAUSE):
+        if a - t >= PAUSE:
             pauses.append((t, a))
         t = max(t, b)
     if duration - t >= PAUSE:
