@@ -26,10 +26,10 @@ from .phones import ALPHABETS, FALLBACK_VISEME, TABLE, Phone, Segment, guess_alp
 from .readers import read_pho, read_phones, read_textgrid
 
 __all__ = [
-    "ALPHABETS", "CLASSES", "DEFAULT_VOICE", "FALLBACK_VISEME", "LIFE_FAPS", "MOUTH_FAPS", "RATE_NORMAL", "TABLE", "Cues", "Life",
-    "Part", "Phone", "Prosody", "Segment", "Speech", "add_life", "available", "guess_alphabet", "lookup",
-    "phones_stream", "read_pho", "read_phones", "read_textgrid", "speech_cues", "speech_stream", "synthesize",
-    "synthesize_parts", "text_stream", "to_segments",
+    "ALPHABETS", "CLASSES", "DEFAULT_VOICE", "FALLBACK_VISEME", "LIFE_FAPS", "MOUTH_FAPS", "RATE_NORMAL",
+    "TABLE", "Cues", "Life", "Part", "Phone", "Prosody", "Segment", "Speech", "add_life", "available",
+    "guess_alphabet", "lookup", "phones_stream", "read_pho", "read_phones", "read_textgrid", "speech_cues",
+    "speech_stream", "synthesize", "synthesize_parts", "text_stream", "to_segments",
 ]
 
 

@@ -44,9 +44,8 @@ AUTO_CHINESE = "cmn"
 _HAN = re.compile("[\u3007\u3400-\u4dbf\u4e00-\u9fff\uf900-\ufaff\U00020000-\U0003134f]")
 _KANA_HANGUL = re.compile("[\u3040-\u30ff\u31f0-\u31ff\u1100-\u11ff\uac00-\ud7af]")
 # Punctuation NFKC leaves as it is, given its ASCII counterpart (a pause for eSpeak NG).
-_PUNCTUATION = {"。": ". ", "、": ", ", "｡": ". ", "､": ", ", "…": "... ", "—": ", ", "·": " ", "「": " ", "」": " ",
-                "『": " ", "』": " ", "《": " ", "》": " ", "〈": " ", "〉": " ", "【": " ", "】": " ", "“": " ",
-                "”": " ", "‘": " ", "’": " "}
+_PUNCTUATION = {"。": ". ", "、": ", ", "｡": ". ", "､": ", ", "…": "... ", "—": ", ", "·": " ",
+                **{c: " " for c in "「」『』《》〈〉【】“”‘’"}}
 _NUMERALS = set("零〇一二三四五六七八九十百千万亿两")
 # A Latin word: letters, with digits, apostrophes and hyphens inside ("MP4", "don't", "e-mail").
 _LATIN = "A-Za-z\u00c0-\u00d6\u00d8-\u00f6\u00f8-\u024f\u1e00-\u1eff\uff21-\uff3a\uff41-\uff5a"
@@ -98,7 +97,10 @@ def plan(text: str, voice: str) -> list[Part]:
     for kind, piece in merged:
         if not re.search(r"\w", piece):
             continue
-        parts.append(Part(_plain(piece).strip(), LATIN_VOICE) if kind == "latin" else _chinese_part(piece, chinese_voice, mandarin))
+        if kind == "latin":
+            parts.append(Part(_plain(piece).strip(), LATIN_VOICE))
+        else:
+            parts.append(_chinese_part(piece, chinese_voice, mandarin))
     return parts or [Part(text, voice)]
 
 
