@@ -9,8 +9,8 @@ from collections.abc import Callable
 import numpy as np
 
 from ..face import FaceModel
-from ..geometry import axis_angle, rotation
-from ..mpeg4 import FAPS
+from ..geometry import axis_angle
+from ..mpeg4.faps import head_rotation
 from . import kernels
 from .anatomy import neck_shares
 from .fap_numbers import HEAD_PITCH, HEAD_ROLL, HEAD_YAW
@@ -46,7 +46,6 @@ class Head:
 
     def __init__(self, face: FaceModel, rest: np.ndarray, pivot: np.ndarray, parts: dict[str, np.ndarray]):
         self.pivot = pivot
-        self._au = face.fapu.AU
         #: Per deformed vertex: its share of a head turn.
         self.neck_share = neck_shares(face, rest, pivot)
         neck = np.flatnonzero(self.neck_share < 1.0)
@@ -64,8 +63,7 @@ class Head:
         pitch, yaw, roll = v[HEAD_PITCH - 1], v[HEAD_YAW - 1], v[HEAD_ROLL - 1]
         if not (pitch or yaw or roll):
             return np.eye(3), np.zeros(3)
-        r = rotation(FAPS[HEAD_YAW - 1].direction, yaw * self._au) @ rotation(
-            FAPS[HEAD_PITCH - 1].direction, pitch * self._au) @ rotation(FAPS[HEAD_ROLL - 1].direction, roll * self._au)
+        r = head_rotation(pitch, yaw, roll)
         t = self.pivot - r @ self.pivot
         kernels.affine(buffer, r, t)
         if len(self._neck):

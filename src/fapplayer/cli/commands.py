@@ -302,7 +302,7 @@ def say(args: argparse.Namespace) -> int:
             wav = Path(keep.enter_context(tempfile.TemporaryDirectory(prefix="fapplayer-say-"))) / "speech.wav"
         # Speech first: it is quick, and a bad text or voice should not wait for the face.
         stream, spoken = speech.text_stream(text, wav, voice=args.voice, rate=args.rate, fps=args.fps,
-                                            expression=expression)
+                                            expression=expression, life=None if args.still else args.seed)
         face = face_from_args(args.face, args.fdp)
         result = play(stream, args.output, face=face, audio=wav if muxed else None, size=size, view=args.view,
                       background=background, backend=args.backend, progress=False if args.quiet else None)
@@ -328,7 +328,8 @@ def visemes(args: argparse.Namespace) -> int:
     expression = parse_expression(args.expression) if args.expression else None
     phones = speech.read_phones(args.timings, tier=args.tier)
     alphabet = args.alphabet or speech.guess_alphabet(p.label for p in phones)
-    stream = speech.phones_stream(phones, args.fps, alphabet=alphabet, expression=expression)
+    stream = speech.phones_stream(phones, args.fps, alphabet=alphabet, expression=expression,
+                                  life=args.seed if args.life else None)
     write_fap(stream, args.output)
     for message in stream.warnings:
         print(f"warning: {message}", file=sys.stderr)

@@ -93,8 +93,8 @@ def _fit_arguments(p: argparse.ArgumentParser) -> None:
 def _say_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("text", help='what to say (- reads it from standard input)')
     p.add_argument("-o", "--output", required=True, metavar="OUT", help="OUT.mp4, OUT.gif or frames/%%05d.png")
-    p.add_argument("--voice", default="en-us", help="an eSpeak NG voice or language: en-us, en-gb, de, fr, zh... "
-                   "(`espeak-ng --voices`; default en-us)")
+    p.add_argument("--voice", help="an eSpeak NG voice or language: en-us, en-gb, de, fr, cmn, yue... "
+                   "(`espeak-ng --voices`; default cmn for Chinese characters, else en-us)")
     p.add_argument("--rate", type=int, default=175, metavar="WPM", help="words per minute, 80-450 (default 175)")
     p.add_argument("--expression", metavar="NAME:INTENSITY", help="an expression held under the speech (FAP 2), "
                    "e.g. joy:0.6")
@@ -102,6 +102,9 @@ def _say_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--fps", type=float, default=25.0, help="frame rate of the stream and the video (default 25)")
     p.add_argument("--fap", metavar="OUT.fap", help="keep the FAP stream")
     p.add_argument("--wav", metavar="OUT.wav", help="keep the speech audio")
+    p.add_argument("--seed", type=int, default=0, metavar="N", help="draw of the blinks, gaze and head motion "
+                   "(default 0; the same N gives the same stream)")
+    p.add_argument("--still", action="store_true", help="the mouth only: no blinks, gaze or head motion")
 
 
 def _visemes_arguments(p: argparse.ArgumentParser) -> None:
@@ -112,6 +115,8 @@ def _visemes_arguments(p: argparse.ArgumentParser) -> None:
                    help="how the phonemes are written (default: guessed from the labels)")
     p.add_argument("--tier", help="the TextGrid tier of phones (default: the one named phones, or the only one)")
     p.add_argument("--expression", metavar="NAME:INTENSITY", help="an expression held under the speech, e.g. joy:0.6")
+    p.add_argument("--life", action="store_true", help="add blinks, gaze, head motion and brow raises")
+    p.add_argument("--seed", type=int, default=0, metavar="N", help="draw of --life's motions (default 0)")
     p.add_argument("--quiet", action="store_true", help="no summary line")
 
 

@@ -288,3 +288,25 @@ def fap_values(values: dict[int, float]):
     for number, value in values.items():
         out[fap_info(int(number)).number - 1] = value
     return out
+
+
+def head_rotation(pitch: float, yaw: float, roll: float):
+    """The head's turn for FAPs 48-50 (head_pitch, head_yaw, head_roll, in AU): R = yaw . pitch . roll,
+    each about its FAP's axis, a (3, 3) matrix."""
+    import numpy as np
+
+    from ..geometry import rotation
+    from .fapu import AU
+
+    return (rotation(FAPS[48].direction, yaw * AU) @ rotation(FAPS[47].direction, pitch * AU)
+            @ rotation(FAPS[49].direction, roll * AU)) if (pitch or yaw or roll) else np.eye(3)
+
+
+def head_rotations(pitch, yaw, roll):
+    """`head_rotation` of every frame: arrays (F,) of AU -> (F, 3, 3)."""
+    from ..geometry import rotations
+    from .fapu import AU
+
+    return (rotations(FAPS[48].direction, yaw * AU) @ rotations(FAPS[47].direction, pitch * AU)
+            @ rotations(FAPS[49].direction, roll * AU))
+
