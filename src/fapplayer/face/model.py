@@ -149,24 +149,11 @@ _HEAD_BREADTH_TO_ES = 0.42  # eye separation / head breadth, for a face with no 
 FAPU_TOLERANCE = 0.05  # file and measured FAPU further apart than this are reported
 
 
-def measure_units(points: Mapping[str, np.ndarray]) -> dict[str, float]:
-    """The FAPU (model units per FAPU) that `points` can measure, by name; the rest are absent."""
-    from ..mpeg4 import FAPU_DEFINITIONS
-
-    out = {}
-    for name, d in FAPU_DEFINITIONS.items():
-        if d.first in points and d.second in points:
-            distance = float(points[d.first][d.axis] - points[d.second][d.axis])
-            if distance > 0:
-                out[name] = distance / 1024.0
-    return out
-
-
 def resolve_fapu(face: FaceModel, given: Fapu | None, *, fallback: Fapu | None = None) -> tuple[Fapu, str, list[str]]:
     """(fapu, source, warnings) for `face`: the file's FAPU when `given`, compared with what
     the feature points measure; else the measurement, with unmeasurable units estimated (from
     `fallback` scaled to the measured ones, or from typical proportions) and reported."""
-    from ..mpeg4 import FAPU_DEFINITIONS, measure_fapu
+    from ..mpeg4.fapu import FAPU_DEFINITIONS, measure_units
 
     points = face.positions()
     warnings: list[str] = []
@@ -182,7 +169,7 @@ def resolve_fapu(face: FaceModel, given: Fapu | None, *, fallback: Fapu | None =
                     f"{abs(value - ref) / ref:.0%}; using the file's")
         return given, "file", warnings
     if len(measured) == len(FAPU_DEFINITIONS):
-        return measure_fapu(points), "measured", warnings
+        return Fapu(**measured), "measured", warnings
     missing = [u for u in FAPU_DEFINITIONS if u not in measured]
     if fallback is not None:
         ratio = {u: fallback.unit(u) for u in FAPU_DEFINITIONS}

@@ -70,26 +70,41 @@ FAPU_DEFINITIONS: dict[str, FapuDefinition] = {
 }
 
 
+def _coordinates(value) -> np.ndarray | None:
+    xyz = None if value is None else np.asarray(value, dtype=float).reshape(-1)
+    return xyz if xyz is not None and xyz.shape == (3,) and np.isfinite(xyz).all() else None
+
+
+def neutral_distance(d: FapuDefinition, points: Mapping[str, ArrayLike]) -> float | None:
+    """`d`'s neutral distance on `points` (first.axis - second.axis), None when a point is missing."""
+    first, second = _coordinates(points.get(d.first)), _coordinates(points.get(d.second))
+    if first is None or second is None:
+        return None
+    return float(first[d.axis] - second[d.axis])
+
+
+def measure_units(points: Mapping[str, ArrayLike]) -> dict[str, float]:
+    """The FAPU (model units per FAPU) that `points` can measure, by name; the rest are absent."""
+    out = {}
+    for name, d in FAPU_DEFINITIONS.items():
+        distance = neutral_distance(d, points)
+        if distance is not None and distance > 0:
+            out[name] = distance / 1024.0
+    return out
+
+
 def measure_fapu(points: Mapping[str, ArrayLike]) -> Fapu:
     """The five FAPU of a neutral face from its feature points (face frame: x left, y up, z forward)."""
     needed = sorted({p for d in FAPU_DEFINITIONS.values() for p in d.points},
                     key=lambda p: tuple(int(n) for n in p.split(".")))
-    coords = {}
-    missing = []
-    for p in needed:
-        value = points.get(p)
-        xyz = None if value is None else np.asarray(value, dtype=float).reshape(-1)
-        if xyz is None or xyz.shape != (3,) or not np.isfinite(xyz).all():
-            missing.append(p)
-        else:
-            coords[p] = xyz
+    missing = [p for p in needed if _coordinates(points.get(p)) is None]
     if missing:
         units = [d.name for d in FAPU_DEFINITIONS.values() if set(d.points) & set(missing)]
         raise MissingFeaturePointsError(
             f"cannot measure FAPU {', '.join(units)}: missing feature point(s) {', '.join(missing)}")
     units = {}
     for d in FAPU_DEFINITIONS.values():
-        distance = coords[d.first][d.axis] - coords[d.second][d.axis]
+        distance = neutral_distance(d, points)
         if not distance > 0:
             axis = "xy"[d.axis]
             raise FaceFormatError(
