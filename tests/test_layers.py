@@ -168,3 +168,21 @@ def test_every_unit_named_exists_or_is_announced(unit, layer, _):
     root = Path(modules.ROOT)
     folder = root / unit.replace(".", "/")
     assert folder.is_dir() or folder.with_suffix(".py").is_file() or unit in ("web", "export", "fit", "meshgraph")
+
+
+@pytest.mark.parametrize("path", ["fapplayer.face.model:FaceModel", "fapplayer.face.model:FacePart",
+                                  "fapplayer.face.model:FeaturePoint", "fapplayer.mpeg4.fapu:Fapu",
+                                  "fapplayer.stream:FapStream", "fapplayer.errors:FapFormatError",
+                                  "fapplayer.errors:FaceFormatError", "fapplayer.batch.worker:Job",
+                                  "fapplayer.batch.items:BatchItem", "fapplayer.batch.report:ItemStatus",
+                                  "fapplayer.face:builtin_head", "fapplayer.face.ict:ict_number"])
+def test_the_paths_pickles_and_earlier_scripts_use_still_resolve(path):
+    """A pickle names its classes by module and name (batch jobs cross processes, the ICT head is
+    cached); ICT's fidelity tool imports 0.1's names. Each must still be found where it was."""
+    import importlib
+    import pickle
+
+    module, name = path.split(":")
+    found = getattr(importlib.import_module(module), name)
+    if isinstance(found, type) and not issubclass(found, BaseException):
+        assert pickle.whichmodule(found, name) in (module, found.__module__)
