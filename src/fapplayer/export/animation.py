@@ -1,0 +1,194 @@
+"""`fapplayer export`: a face and a FAP stream as a glTF 2.0 animation (.glb), or the rigged face alone.
+
+The pipeline: `Animator` -> `LinearRig` (linear.py: joints, skin weights, morph basis, read
+back from the Animator's poses) -> each frame of the stream fitted to it -> `DocumentBuilder`
+(document.py) -> one .glb written atomically (and the audio copied beside it).
+"""
+from __future__ import annotations
+
+import os
+import shutil
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import FapplayerError, OutputError
+from ..stopping import raise_if_stopped
+from .document import METRES_PER_UNIT, DocumentBuilder
+from .linear import JOINTS, NECK_JOINT_SHARE, FrameFit, LinearRig, build_linear_rig
+
+
+@dataclass
+class ExportResult:
+    """What an export wrote."""
+
+    output: Path
+    bytes: int
+    frames: int  # stream frames animated (0 for the face alone)
+    targets: int  # morph targets in the file
+    audio: Path | None = None  # the audio beside the .glb
+    warnings: list[str] = field(default_factory=list)
+
+
+def audio_beside(output: str | os.PathLike, audio: str | os.PathLike) -> Path:
+    """Where the audio of `output` goes: the audio itself when it is already in the output's folder,
+    else a copy named after the output (anim.glb -> anim.wav)."""
+    out, src = Path(output), Path(audio)
+    if os.path.realpath(src.parent) == os.path.realpath(out.parent or Path(".")):
+        return src
+    return out.with_suffix(src.suffix.lower() or ".wav")
+
+
+def rig_for(face=None, animator=None) -> LinearRig:
+    """The LinearRig of `animator`, or of a new Animator of `face` (default: the built-in head)."""
+    from ..animate import Animator
+    from ..face import default_face
+
+    if animator is None:
+        animator = Animator(face if face is not None else default_face())
+    return build_linear_rig(animator)
+
+
+def fit_stream(rig: LinearRig, stream) -> list[FrameFit]:
+    """Every frame of `stream` fitted to the rig (stopping between frames when a stop signal came)."""
+    fits = []
+    for fit in rig.fits(stream):
+        raise_if_stopped()
+        fits.append(fit)
+    return fits
+
+
+def glb_bytes(rig: LinearRig, stream=None, fits: list[FrameFit] | None = None, *, blender: bool = False,
+              audio: dict | None = None) -> bytes:
+    """The .glb of a rig, animated by a stream's `fits` when given (see document.py)."""
+    builder = DocumentBuilder(rig)
+    if fits is not None and blender:
+        fits = builder.split_signs(fits)
+    root = builder.skeleton()
+    meshes = [builder.mesh(layout) for layout in rig.parts]
+    cameras = builder.cameras()
+    doc = builder.doc
+    doc.add("scenes", {"name": rig.animator.face.name, "nodes": [root, *meshes, *cameras]})
+    doc.json["scene"] = 0
+    extras = describe(builder, stream)
+    if fits is not None:
+        builder.animation(fits, float(stream.duration), stream.name or "stream")
+    if audio is not None:
+        extras["audio"] = audio
+    doc.json["extras"] = {"fapplayer": extras}
+    return doc.glb()
+
+
+def describe(builder: DocumentBuilder, stream=None) -> dict:
+    """The file's `extras.fapplayer`: units, targets, joints, the renderer's look, the stream's timing."""
+    from .. import __version__
+    from ..mpeg4 import FAPS
+    from ..render.camera import three_point_lights
+    from ..render.lighting import AMBIENT_GROUND, AMBIENT_SKY, GAMMA, WRAP
+    from ..render.renderer import DEFAULT_BACKGROUND
+
+    rig = builder.rig
+    animator = rig.animator
+    face = animator.face
+    targets = [{"name": name, "fap": t.fap, "side": t.side, "kind": t.kind, "value": float(value)}
+               for name, t, value in zip(builder.target_names, builder.entries, builder.values)]
+    joints = {
+        "head": {"faps": [48, 49, 50], "pivot": rig.pivots["head"].tolist(),
+                 "turn": "R = yaw(FAP 49) pitch(FAP 48) roll(FAP 50) about the axes of each FAP"},
+        "neck": {"faps": [48, 49, 50], "pivot": rig.pivots["neck"].tolist(), "share": NECK_JOINT_SHARE},
+        "jaw": {"faps": [3, 14, 15], "pivot": rig.pivots["jaw"].tolist(),
+                "axis": None if animator.hinge is None else np.asarray(animator.hinge.axis, float).tolist()},
+        "l_eye": {"faps": [23, 25, 27], "pivot": rig.pivots["l_eye"].tolist()},
+        "r_eye": {"faps": [24, 26, 28], "pivot": rig.pivots["r_eye"].tolist()},
+    }
+    lights = [{"name": name, "direction": [float(x) for x in direction], "intensity": float(intensity)}
+              for name, direction, intensity in three_point_lights(np.eye(4))]
+    out = {
+        "generator": f"fapplayer {__version__}",
+        "face": face.name,
+        "units": "cm (the skeleton's root node 'fapplayer' scales them to metres)",
+        "metres_per_unit": METRES_PER_UNIT,
+        "fapu": {k: float(v) for k, v in face.fapu.as_dict().items()},
+        "targets": targets,
+        "target_weights": "weight 1 is the target's FAP at 'value'; a 'side' target takes values of "
+                          "that sign only; a corrective adds what its FAP's primary target misses "
+                          "from the primary's value to its own",
+        "joints": joints,
+        "joint_order": list(JOINTS),
+        "fap_names": {str(f.number): f.name for f in FAPS},
+        "look": {"lights": lights, "lights_frame": "camera axes (x right, y up, z towards the viewer)",
+                 "ambient_sky": AMBIENT_SKY, "ambient_ground": AMBIENT_GROUND, "wrap": WRAP, "gamma": GAMMA,
+                 "background": list(DEFAULT_BACKGROUND)},
+    }
+    if stream is not None:
+        numbers = stream.frame_numbers
+        out["stream"] = {"name": stream.name, "source": os.path.basename(stream.source) if stream.source else None,
+                         "fps": float(stream.fps), "frames": int(stream.n_frames),
+                         "frame_numbers": [int(numbers[0]), int(numbers[-1])] if len(numbers) else [],
+                         "duration": float(stream.duration),
+                         "timing": "frame k of the stream at (frame number - first) / fps seconds, STEP keys"}
+    return out
+
+
+def export_animation(stream, output: str | os.PathLike, *, face=None, animator=None, audio=None,
+                     blender: bool = False, rig: LinearRig | None = None) -> ExportResult:
+    """Write `stream` (a FapStream or a .fap path) on a face as an animated .glb (what `fapplayer export` does)."""
+    from ..output.files import atomic_path, check_outputs
+    from ..stream import as_stream
+
+    source = stream if isinstance(stream, (str, os.PathLike)) else getattr(stream, "source", None)
+    out = Path(output)
+    copy = audio_beside(out, audio) if audio is not None else None
+    wrote_copy = copy is not None and Path(copy) != Path(audio)
+    check_outputs({"-o": out, **({"the audio copy": copy} if wrote_copy else {})},
+                  {"STREAM": source, "--audio": audio})
+    stream = as_stream(stream)
+    if stream.n_frames == 0:
+        raise FapplayerError("the stream has no frames", source)
+    warnings: list[str] = []
+    audio_extras = None
+    if audio is not None:
+        from ..output.video import audio_duration, audio_warning
+
+        seconds = audio_duration(audio)
+        message = audio_warning(seconds, float(stream.duration), float(stream.fps))
+        if message:
+            warnings.append(message)
+        audio_extras = {"uri": Path(copy).name, "offset": 0.0, "duration": float(seconds)}
+    rig = rig or rig_for(face, animator)
+    fits = fit_stream(rig, stream)
+    data = glb_bytes(rig, stream, fits, blender=blender, audio=audio_extras)
+    warnings += rig.warnings + [w for w in rig.animator.warnings if w not in warnings]
+    if wrote_copy:
+        with atomic_path(copy) as tmp_audio, atomic_path(out) as tmp:
+            shutil.copyfile(audio, tmp_audio)
+            tmp.write_bytes(data)
+    else:
+        with atomic_path(out) as tmp:
+            tmp.write_bytes(data)
+    return ExportResult(out, len(data), len(fits), _target_count(data), Path(copy) if copy else None, warnings)
+
+
+def export_face(output: str | os.PathLike, *, face=None, animator=None, rig: LinearRig | None = None) -> ExportResult:
+    """Write the rigged face alone, its FAP morph basis at rest and no animation (`fapplayer export --face-only`)."""
+    from ..output.files import atomic_path, check_outputs
+
+    out = Path(output)
+    check_outputs({"-o": out})
+    rig = rig or rig_for(face, animator)
+    data = glb_bytes(rig)
+    with atomic_path(out) as tmp:
+        tmp.write_bytes(data)
+    return ExportResult(out, len(data), 0, _target_count(data), None, list(rig.warnings) + list(rig.animator.warnings))
+
+
+def _target_count(data: bytes) -> int:
+    from .gltf import read_glb
+
+    doc = read_glb(data).json
+    return len(doc.get("extras", {}).get("fapplayer", {}).get("targets", []))
+
+
+__all__ = ["ExportResult", "OutputError", "audio_beside", "export_animation", "export_face", "fit_stream",
+           "glb_bytes", "rig_for"]
