@@ -43,19 +43,21 @@ NECK_JOINT_SHARE = 0.5
 #: FAPs the joints carry whole (they never get a morph target of their own unless the joints leave
 #: something over): head rotation, eyeball rotation and thrust, jaw thrust and shift.
 JOINT_FAPS = frozenset({14, 15, 23, 24, 25, 26, 27, 28, 48, 49, 50})
-#: Probe values: the primary targets at NEAR, the correctives at FAR (cm of a point's motion, or
-#: radians of a turn: see probe_unit).
-NEAR, FAR = 0.4, 1.2
-TURN_PER_CM = 0.4
-#: A corrective target is made where the primary one misses the far probe by more than this (cm).
-CORRECTIVE = 0.02
-#: A negative probe further than this (cm) from the positive target mirrored gets a target of its own.
-ASYMMETRY = 0.01
-#: Below this (cm, the face's units) a vertex is not moved by a probe.
-STILL = 1e-6
-#: A target leaves out the vertices it moves less than this (cm at weight 1): a micrometre, far
-#: below what shows, and a sixth of the file (DFFD's support is wide and thin at its edge).
-SPARSE = 1e-4
+# Lengths are shares of the face's eye separation ES0 (6.6 cm on the built-in head), so that
+# a head in millimetres or metres is probed and thresholded alike.
+#: Probe values: the primary targets at NEAR, the correctives at FAR (a point's motion; turns in radians).
+NEAR, FAR = 0.06, 0.18
+NEAR_TURN, FAR_TURN = 0.16, 0.48
+#: A corrective target is made where the primary one misses the far probe by more than this.
+CORRECTIVE = 0.003
+#: A negative probe further than this from the positive target mirrored gets a target of its own.
+ASYMMETRY = 0.0015
+#: Below this a vertex is not moved by a probe.
+STILL = 1.5e-7
+#: A target leaves out the vertices it moves less than this at weight 1 (a micrometre on the
+#: built-in head, far below what shows, and a sixth of the file: DFFD's support is wide and thin
+#: at its edge).
+SPARSE = 1.5e-5
 #: Tikhonov damping of the per-frame fit, relative to the mean diagonal of the normal matrix.
 DAMPING = 1e-6
 #: Roles whose parts move with the head only; "hidden" parts are never drawn and not exported.
@@ -63,12 +65,14 @@ HEAD_ROLES = ("upper_teeth", "other")
 EYE_ROLES = {"left_eye": "l_eye", "right_eye": "r_eye"}
 
 
-def probe_unit(animator: Animator, fap: int) -> float:
-    """The value of FAP `fap` that moves its point by 1 cm (translations, dilation; the face's
-    units) or turns by TURN_PER_CM radians (rotations)."""
+def probe_value(animator: Animator, fap: int, far: bool = False) -> float:
+    """The value at which FAP `fap` is probed: it moves its point by NEAR (or FAR) x ES0, or turns
+    by NEAR_TURN (or FAR_TURN) radians."""
     info = FAPS[fap - 1]
-    unit = 1.0 / animator.face.fapu.unit(info.fapu)
-    return unit * TURN_PER_CM if info.kind == "rotation" else unit
+    fapu = animator.face.fapu
+    if info.kind == "rotation":
+        return (FAR_TURN if far else NEAR_TURN) / fapu.unit(info.fapu)
+    return (FAR if far else NEAR) * fapu.ES * 1024.0 / fapu.unit(info.fapu)
 
 
 @dataclass(frozen=True)
@@ -145,6 +149,8 @@ class LinearRig:
     pivots: dict[str, np.ndarray]  # joint name -> its point (the rest translation of its node)
     anchors: dict[str, np.ndarray] = field(default_factory=dict)  # joint -> rigid vertex indices
     warnings: list[str] = field(default_factory=list)
+    length: float = 1.0  # the face's ES0, which the probes and thresholds are shares of
+    normal_factor: tuple | None = None  # Cholesky factor of the fit's normal equations (`prepare`)
 
     @property
     def n_targets(self) -> int:
@@ -200,25 +206,27 @@ class LinearRig:
         y = self.stacked(parts)
         joints = self.joint_matrices(y)
         residual = (self.unskin(y, joints) - self.rest).ravel()
-        weights = self._solve(self.targets.T @ residual) if self.n_targets else np.zeros(0)
-        return FrameFit(joints, weights, time)
+        if not self.n_targets:
+            return FrameFit(joints, np.zeros(0), time)
+        from scipy.linalg import cho_solve
+
+        if self.normal_factor is None:
+            self.prepare()
+        return FrameFit(joints, cho_solve(self.normal_factor, self.targets.T @ residual), time)
 
     def fits(self, stream) -> Iterator[FrameFit]:
         """One FrameFit per frame of `stream` (the Animator's held values, fill options, FAP 1/2)."""
         for pose in self.animator.frames(stream):
             yield self.fit(pose.parts, pose.time or 0.0)
 
-    def _solve(self, rhs: np.ndarray) -> np.ndarray:
-        return self._factor(rhs)
-
     def prepare(self) -> None:
-        """Factor the normal equations of the fit (once per rig)."""
-        from scipy.linalg import cho_factor, cho_solve
+        """Factor the normal equations of the fit (once per rig; damped, so near-twin targets such
+        as a FAP's two sides cannot trade large opposite weights)."""
+        from scipy.linalg import cho_factor
 
         g = (self.targets.T @ self.targets).toarray()
         g[np.diag_indices_from(g)] += DAMPING * float(np.mean(np.diag(g)))
-        factor = cho_factor(g)
-        self._factor = lambda rhs: cho_solve(factor, rhs)
+        self.normal_factor = cho_factor(g)
 
 
 def exported_parts(animator: Animator) -> list[str]:
@@ -239,6 +247,7 @@ def build_linear_rig(animator: Animator, faps: Iterable[int] | None = None) -> L
     warnings: list[str] = []
     rig = LinearRig(animator, layouts, rest, np.zeros((len(rest), len(JOINTS))), sp.csc_matrix((3 * len(rest), 0)),
                     [], {}, {}, warnings)
+    rig.length = float(face.fapu.ES) * 1024.0
     rig.pivots = {"base": np.zeros(3), "neck": np.asarray(animator.pivot, float), "head": np.asarray(animator.pivot, float)}
     hinge = animator.hinge
     jaw_point = np.asarray(hinge.pivot, float) if hinge is not None else np.asarray(face.feature_points["2.1"].position
@@ -257,7 +266,7 @@ def build_linear_rig(animator: Animator, faps: Iterable[int] | None = None) -> L
 
 def _jaw_probe(animator: Animator) -> np.ndarray:
     v = np.zeros(len(FAPS))
-    v[2] = NEAR * probe_unit(animator, 3)
+    v[2] = probe_value(animator, 3)
     return v
 
 
@@ -269,7 +278,7 @@ def _assign_skin(rig: LinearRig, neutral: np.ndarray) -> None:
     has_jaw = animator.hinge is not None
     # Which vertices of the rigid parts ride on the jaw: those the jaw probe moves (a "teeth"
     # part holds both rows; the tongue and lower teeth ride whole).
-    jaw_moved = np.linalg.norm(rig.stacked(animator.pose(_jaw_probe(animator)).parts) - neutral, axis=1) > STILL
+    jaw_moved = np.linalg.norm(rig.stacked(animator.pose(_jaw_probe(animator)).parts) - neutral, axis=1) > STILL * rig.length
     for layout in rig.parts:
         part = face.parts[layout.name]
         rows = slice(layout.start, layout.stop)
@@ -310,14 +319,13 @@ def _build_targets(rig: LinearRig, neutral: np.ndarray, faps: Iterable[int] | No
     animator = rig.animator
     wanted = [k for k in animator.animatable_faps if k > 2 and (faps is None or k in set(faps))]
     n = len(rig.rest)
-    unit = {k: probe_unit(animator, k) for k in wanted}
 
     def pose(k: int, value: float) -> np.ndarray:
         v = np.zeros(len(FAPS))
         v[k - 1] = value
         return rig.stacked(animator.pose(v).parts)
 
-    near = {k: pose(k, NEAR * unit[k]) for k in wanted}
+    near = {k: pose(k, probe_value(animator, k)) for k in wanted}
     _find_anchors(rig, neutral, near)
     columns: list[np.ndarray] = []
     targets: list[Target] = []
@@ -325,13 +333,13 @@ def _build_targets(rig: LinearRig, neutral: np.ndarray, faps: Iterable[int] | No
         sides = (1.0, -1.0) if FAPS[k - 1].bidirectional else (1.0,)
         first = None
         for side in sides:
-            d = _residual(rig, near[k] if side > 0 else pose(k, -NEAR * unit[k]))
-            if side < 0 and first is not None and np.abs(d + first).max() <= ASYMMETRY:
+            d = _residual(rig, near[k] if side > 0 else pose(k, -probe_value(animator, k)))
+            if side < 0 and first is not None and np.abs(d + first).max() <= ASYMMETRY * rig.length:
                 d = None  # the negative side is the positive side mirrored: one target does both
             elif d.any():
-                d[np.linalg.norm(d, axis=1) <= SPARSE] = 0.0
+                d[np.linalg.norm(d, axis=1) <= SPARSE * rig.length] = 0.0
                 columns.append(d.ravel())
-                targets.append(Target(k, side if len(sides) == 2 else 0.0, "primary", side * NEAR * unit[k]))
+                targets.append(Target(k, side if len(sides) == 2 else 0.0, "primary", side * probe_value(animator, k)))
             if side > 0:
                 first = d if d is not None and d.any() else np.zeros_like(rig.rest)
     basis = np.column_stack(columns) if columns else np.zeros((3 * n, 0))
@@ -342,14 +350,15 @@ def _build_targets(rig: LinearRig, neutral: np.ndarray, faps: Iterable[int] | No
             primary = [i for i, t in enumerate(targets) if t.fap == k and t.side in (side, 0.0)]
             if not primary:
                 continue
-            d = _residual(rig, pose(k, side * FAR * unit[k])).ravel()
+            d = _residual(rig, pose(k, side * probe_value(animator, k, far=True))).ravel()
             i = primary[0]
-            scale = FAR / NEAR if targets[i].side else side * FAR / NEAR
+            ratio = probe_value(animator, k, far=True) / probe_value(animator, k)
+            scale = ratio if targets[i].side else side * ratio
             miss = d - scale * basis[:, i]
-            if np.abs(miss).max() > CORRECTIVE:
-                miss.reshape(-1, 3)[np.linalg.norm(miss.reshape(-1, 3), axis=1) <= SPARSE] = 0.0
+            if np.abs(miss).max() > CORRECTIVE * rig.length:
+                miss.reshape(-1, 3)[np.linalg.norm(miss.reshape(-1, 3), axis=1) <= SPARSE * rig.length] = 0.0
                 columns.append(miss)
-                targets.append(Target(k, side, "corrective", side * FAR * unit[k]))
+                targets.append(Target(k, side, "corrective", side * probe_value(animator, k, far=True)))
     rig.targets = sp.csc_matrix(np.column_stack(columns)) if columns else sp.csc_matrix((3 * n, 0))
     rig.target_list = targets
 
@@ -358,7 +367,7 @@ def _find_anchors(rig: LinearRig, neutral: np.ndarray, probes: dict[int, np.ndar
     """Rigid anchors: vertices wholly on one joint that no FAP but the joint's own (and its
     parents') moves."""
     n = len(rig.rest)
-    moved_by = {k: np.linalg.norm(y - neutral, axis=1) > STILL for k, y in probes.items()}
+    moved_by = {k: np.linalg.norm(y - neutral, axis=1) > STILL * rig.length for k, y in probes.items()}
     whole = rig.skin.max(axis=1) >= 1.0
     owner = np.argmax(rig.skin, axis=1)
     head_faps = {48, 49, 50}
@@ -381,5 +390,5 @@ def _find_anchors(rig: LinearRig, neutral: np.ndarray, probes: dict[int, np.ndar
 def _residual(rig: LinearRig, y: np.ndarray) -> np.ndarray:
     """What is left of posed vertices `y` once the joints' motion is undone (still vertices: 0)."""
     d = rig.unskin(y, rig.joint_matrices(y)) - rig.rest
-    d[np.linalg.norm(d, axis=1) <= STILL] = 0.0
+    d[np.linalg.norm(d, axis=1) <= STILL * rig.length] = 0.0
     return d
