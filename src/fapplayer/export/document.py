@@ -101,7 +101,7 @@ def key_times(times: np.ndarray) -> np.ndarray:
 
 def _png(image) -> bytes:
     buffer = io.BytesIO()
-    image.save(buffer, format="PNG", optimize=True)
+    image.save(buffer, format="PNG")  # optimize=True: 1.5 s more on the built-in head, 4 % smaller
     return buffer.getvalue()
 
 

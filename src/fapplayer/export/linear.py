@@ -150,7 +150,8 @@ class LinearRig:
     anchors: dict[str, np.ndarray] = field(default_factory=dict)  # joint -> rigid vertex indices
     warnings: list[str] = field(default_factory=list)
     length: float = 1.0  # the face's ES0, which the probes and thresholds are shares of
-    normal_factor: tuple | None = None  # Cholesky factor of the fit's normal equations (`prepare`)
+    normal_factor: tuple | None = None
+    skin_rows: tuple | None = None  # the distinct rows of `skin` and the row of each vertex  # Cholesky factor of the fit's normal equations (`prepare`)
 
     @property
     def n_targets(self) -> int:
@@ -169,7 +170,20 @@ class LinearRig:
 
     def skinning(self, joints: np.ndarray) -> np.ndarray:
         """(n, 3, 4) the blended affine map of every vertex for joint matrices (8, 4, 4)."""
-        return (self.skin @ joints[:, :3, :].reshape(len(JOINTS), 12)).reshape(-1, 3, 4)
+        rows, row_of = self._skin_rows()
+        return self._blends(rows, joints)[row_of]
+
+    @staticmethod
+    def _blends(rows: np.ndarray, joints: np.ndarray) -> np.ndarray:
+        return (rows @ joints[:, :3, :].reshape(len(JOINTS), 12)).reshape(-1, 3, 4)
+
+    def _skin_rows(self) -> tuple[np.ndarray, np.ndarray]:
+        """The distinct rows of `skin` and the row of each vertex: most vertices share a few
+        (the skull is all head), so per-frame blends and inverses are made once per row."""
+        if self.skin_rows is None or len(self.skin_rows[1]) != len(self.skin):
+            rows, row_of = np.unique(self.skin, axis=0, return_inverse=True)
+            self.skin_rows = (rows, row_of.ravel())
+        return self.skin_rows
 
     def joint_matrices(self, y: np.ndarray) -> np.ndarray:
         """(8, 4, 4) world matrices of the joints (relative to rest) read from posed vertices `y`."""
@@ -192,8 +206,10 @@ class LinearRig:
 
     def unskin(self, y: np.ndarray, joints: np.ndarray) -> np.ndarray:
         """Posed vertices `y` with the joints' motion undone: where the morphs must put them."""
-        a = self.skinning(joints)
-        return np.linalg.solve(a[:, :, :3], (y - a[:, :, 3])[:, :, None])[:, :, 0]
+        rows, row_of = self._skin_rows()
+        blends = self._blends(rows, joints)
+        inverse = np.linalg.inv(blends[:, :, :3])
+        return np.einsum("nij,nj->ni", inverse[row_of], y - blends[row_of, :, 3])
 
     def play(self, frame: FrameFit) -> np.ndarray:
         """(n, 3) the vertices a glTF player shows for `frame` (morph, then skin)."""
