@@ -337,30 +337,46 @@ let wallStart = 0, wallFrom = 0;
 const stats = { frames: 0, since: performance.now(), fps: 0, drawn: 0 };
 const state = { time: 0, frame: 0, audioTime: null };
 
+// The clock: the audio's currentTime while the sound covers the time, else a wall clock (a
+// stream longer than its sound goes on in silence, as `fapplayer play` fills it).
+let clockIsAudio = false;
+
+function audioCovers(t) {
+  const at = t + audioOffset;
+  return hasAudio && Number.isFinite(audio.duration) && at >= 0 && at < audio.duration;
+}
+
 function now() {
   if (!face) return 0;
-  if (hasAudio) return audio.currentTime - audioOffset;
+  if (clockIsAudio) {
+    if (!audio.ended) return audio.currentTime - audioOffset;
+    clockIsAudio = false; // the sound ran out: the wall clock goes on from its end
+    wallFrom = audio.duration - audioOffset;
+    wallStart = performance.now();
+  }
   return playing ? wallFrom + (performance.now() - wallStart) / 1000 : wallFrom;
 }
 
 function setTime(t) {
   t = Math.max(0, Math.min(t, face ? face.duration : 0));
-  if (hasAudio) audio.currentTime = t + audioOffset;
+  clockIsAudio = audioCovers(t);
+  if (clockIsAudio) audio.currentTime = t + audioOffset;
+  else if (hasAudio) audio.pause();
   wallFrom = t; wallStart = performance.now();
 }
 
 function play() {
-  if (!face || !face.clip) return;
+  if (!face || !face.clip) return Promise.resolve();
   if (now() >= face.duration - 1e-6) setTime(0);
   playing = true;
   playButton.textContent = 'pause';
-  if (hasAudio) return audio.play();
   wallStart = performance.now();
-  return Promise.resolve();
+  return clockIsAudio ? audio.play() : Promise.resolve();
 }
 
 function pause() {
   wallFrom = now();
+  wallStart = performance.now();
   playing = false;
   playButton.textContent = 'play';
   if (hasAudio) audio.pause();
@@ -460,7 +476,7 @@ function tick() {
   if (!face) return;
   let t = now();
   if (playing && t >= face.duration) { pause(); setTime(face.duration); t = face.duration; }
-  const audioTime = hasAudio ? audio.currentTime : null;
+  const audioTime = clockIsAudio ? audio.currentTime : null;
   face.show(t);
   face.aimLights(camera);
   renderer.render(scene, camera);
@@ -521,7 +537,7 @@ async function start() {
   await loadScene(buffer);
   const offset = face.extras.audio ? face.extras.audio.offset || 0 : 0;
   if (config.audio) await setAudio(config.audio, offset);
-  if (params.get('t')) setTime(Number(params.get('t')));
+  setTime(Number(params.get('t') || 0));
   requestAnimationFrame(tick);
 }
 
