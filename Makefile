@@ -6,12 +6,14 @@ PY     := $(VENV)/bin/python
 APT_PACKAGES := libegl1 libgl1 libxrender1 libosmesa6
 # Speech (fapplayer say): eSpeak NG's library, libespeak-ng.so.1, with its voices.
 APT_PACKAGES += espeak-ng
+# The viewer's tests (fapplayer view) run the page in headless Chromium on software WebGL.
+APT_PACKAGES += chromium
 
-.PHONY: setup system venv demo test bench golden clean
+.PHONY: setup system venv node demo test bench golden clean
 
-setup: system venv
+setup: system venv node
 
-# The GL libraries pyrender needs offscreen: EGL (Mesa llvmpipe on CPU) and OSMesa; eSpeak NG.
+# The GL libraries pyrender needs offscreen: EGL (Mesa llvmpipe on CPU) and OSMesa; eSpeak NG; Chromium.
 system:
 	@missing=""; for p in $(APT_PACKAGES); do \
 	  dpkg -s $$p >/dev/null 2>&1 || missing="$$missing $$p"; done; \
@@ -34,6 +36,15 @@ $(VENV)/.installed: pyproject.toml constraints.txt
 	$(PY) -m pip install -q -c constraints.txt -e '.[test,cluster]'
 	touch $@
 
+# npm's packages (package.json, pinned in package-lock.json): the Khronos glTF validator the export
+# tests run, and three.js, which tools/vendor_three.py copies into the package. Without npm the
+# validator test skips; the package's own copy of three.js needs nothing.
+node: node_modules/.installed
+
+node_modules/.installed: package.json package-lock.json
+	@if command -v npm >/dev/null; then npm ci --no-audit --no-fund --loglevel=error && touch $@; \
+	else echo "npm is not installed: the glTF validator test will skip (Debian: apt-get install npm)"; fi
+
 demo: setup
 	$(PY) -m fapplayer demo --out renders
 
@@ -49,4 +60,4 @@ golden: setup
 	FAPPLAYER_UPDATE_GOLDEN=1 $(PY) -m pytest -q tests/test_golden.py
 
 clean:
-	rm -rf $(VENV) build src/*.egg-info .pytest_cache
+	rm -rf $(VENV) build src/*.egg-info .pytest_cache node_modules

@@ -44,6 +44,7 @@ let hasAudio = false;
 
 const VERTEX = /* glsl */`
 #include <common>
+#include <morphtarget_pars_vertex>
 #include <skinning_pars_vertex>
 uniform vec3 lightDirections[3];
 uniform float lightIntensities[3];
@@ -57,10 +58,13 @@ uniform vec3 albedo;
 varying vec3 vColor;
 varying vec2 vUv;
 void main() {
+  #include <morphinstance_vertex>
   #include <beginnormal_vertex>
+  #include <morphnormal_vertex>
   #include <skinbase_vertex>
   #include <skinnormal_vertex>
   #include <begin_vertex>
+  #include <morphtarget_vertex>
   #include <skinning_vertex>
   vec4 world = modelMatrix * vec4(transformed, 1.0);
   vec3 n = normalize(mat3(modelMatrix) * objectNormal);
@@ -132,7 +136,9 @@ class Face {
       this.keys = this.clip.tracks[0].times; // every track shares the stream's key times
     }
     this.mixer.setTime(0);
-    for (const part of this.parts) part.stripMorphs();
+    // ?morph=shader leaves morphing to three's shader (benchmarks/bench_web.py compares the two).
+    this.cpuMorph = params.get('morph') !== 'shader';
+    if (this.cpuMorph) for (const part of this.parts) part.stripMorphs();
     this.shownTime = null;
   }
 
@@ -199,7 +205,7 @@ class Face {
       this.action.enabled = true;
     }
     this.mixer.setTime(Math.max(0, t));
-    for (const part of this.parts) part.morph();
+    if (this.cpuMorph) for (const part of this.parts) part.morph();
     this.shownTime = t;
     return true;
   }
@@ -334,7 +340,7 @@ class Part {
 let face = null;
 let playing = false;
 let wallStart = 0, wallFrom = 0;
-const stats = { frames: 0, since: performance.now(), fps: 0, drawn: 0 };
+const stats = { frames: 0, since: performance.now(), fps: 0, drawn: 0, posed: 0, poseMs: 0 };
 const state = { time: 0, frame: 0, audioTime: null };
 
 // The clock: the audio's currentTime while the sound covers the time, else a wall clock (a
@@ -477,9 +483,11 @@ function tick() {
   let t = now();
   if (playing && t >= face.duration) { pause(); setTime(face.duration); t = face.duration; }
   const audioTime = clockIsAudio ? audio.currentTime : null;
-  face.show(t);
+  const t0 = performance.now();
+  if (face.show(t)) { stats.posed++; stats.poseMs += performance.now() - t0; }
   face.aimLights(camera);
   renderer.render(scene, camera);
+  stats.drawn++;
   state.time = t; state.frame = face.frameAt(t); state.audioTime = audioTime;
   stats.frames++;
   const wall = performance.now();
@@ -552,6 +560,15 @@ window.fapplayer = {
   frameAt: (t) => face.frameAt(t),
   // Show time t now (the clock moves there too, paused), drawn before this returns.
   show: (t) => { pause(); setTime(t); face.show(t); face.aimLights(camera); renderer.render(scene, camera); return face.frameAt(t); },
+  // Draws per second over `seconds` (benchmarks/bench_web.py), and the mean time of posing a frame.
+  measure: (seconds) => {
+    const drawn = stats.drawn, posed = stats.posed, poseMs = stats.poseMs, start = performance.now();
+    return new Promise((resolve) => setTimeout(() => resolve({
+      fps: (1000 * (stats.drawn - drawn)) / (performance.now() - start),
+      poseMs: stats.posed > posed ? (stats.poseMs - poseMs) / (stats.posed - posed) : 0,
+      posed: stats.posed - posed,
+    }), 1000 * seconds));
+  },
   weights: (name) => Array.from(face.parts.find((p) => p.mesh.name === name).mesh.morphTargetInfluences || []),
   get face() { return face; },
   get audio() { return audio; },
