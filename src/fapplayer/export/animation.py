@@ -149,17 +149,20 @@ def export_animation(stream, output: str | os.PathLike, *, face=None, animator=N
     warnings: list[str] = []
     audio_extras = None
     if audio is not None:
-        from ..output.video import audio_duration, audio_warning
+        from ..output.video import audio_duration
 
         seconds = audio_duration(audio)
-        message = audio_warning(seconds, float(stream.duration), float(stream.fps))
-        if message:
-            warnings.append(message)
+        if abs(seconds - float(stream.duration)) > 1.0 / float(stream.fps):
+            warnings.append(f"the audio lasts {seconds:.2f} s and the stream {float(stream.duration):.2f} s: "
+                            "both start at 0, a player goes on with what is longer")
         audio_extras = {"uri": Path(copy).name, "offset": 0.0, "duration": float(seconds)}
     rig = rig or rig_for(face, animator)
+    rig.animator.clear_warnings()  # this stream's warnings only
     fits = fit_stream(rig, stream)
     data = glb_bytes(rig, stream, fits, blender=blender, audio=audio_extras)
-    warnings += rig.warnings + [w for w in rig.animator.warnings if w not in warnings]
+    face_warnings = list(rig.animator.face.warnings)
+    warnings = list(stream.warnings) + face_warnings + rig.warnings + [
+        w for w in rig.animator.warnings if w not in face_warnings] + warnings
     if wrote_copy:
         with atomic_path(copy) as tmp_audio, atomic_path(out) as tmp:
             shutil.copyfile(audio, tmp_audio)
@@ -180,7 +183,8 @@ def export_face(output: str | os.PathLike, *, face=None, animator=None, rig: Lin
     data = glb_bytes(rig)
     with atomic_path(out) as tmp:
         tmp.write_bytes(data)
-    return ExportResult(out, len(data), 0, _target_count(data), None, list(rig.warnings) + list(rig.animator.warnings))
+    return ExportResult(out, len(data), 0, _target_count(data), None,
+                        list(rig.animator.face.warnings) + list(rig.warnings) + list(rig.animator.warnings))
 
 
 def _target_count(data: bytes) -> int:

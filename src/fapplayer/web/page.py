@@ -114,6 +114,8 @@ def write_page(output, stream=None, *, face=None, animator=None, audio=None, rig
         audio_duration(audio)  # refuses what is no readable sound
         sound = Path(audio).read_bytes()
     rig = rig or rig_for(face, animator)
+    rig.animator.clear_warnings()
+    notes: list[str] = []
     if stream is None:
         glb = glb_bytes(rig)
     else:
@@ -124,9 +126,10 @@ def write_page(output, stream=None, *, face=None, animator=None, audio=None, rig
             raise FapplayerError("the stream has no frames", source)
         extras = None if audio is None else {"uri": Path(audio).name, "offset": 0.0}
         glb = glb_bytes(rig, stream, fit_stream(rig, stream), audio=extras)
+        notes = list(stream.warnings)
     kind = {".mp3": "audio/mpeg", ".ogg": "audio/ogg", ".flac": "audio/flac", ".m4a": "audio/mp4"}.get(
         Path(audio).suffix.lower(), "audio/wav") if audio is not None else "audio/wav"
     html = self_contained_page(glb, sound, kind)
     with atomic_path(out) as tmp:
         tmp.write_text(html, encoding="utf-8")
-    return out, list(rig.warnings) + list(rig.animator.warnings)
+    return out, notes + list(rig.warnings) + list(rig.animator.warnings)

@@ -52,7 +52,7 @@ class Viewer:
             self.rig.animator.clear_warnings()
             audio = None if self.audio is None else {"uri": self.audio.name, "offset": 0.0}
             data = glb_bytes(self.rig, stream, fit_stream(self.rig, stream), audio=audio)
-            self.warnings = list(self.rig.animator.warnings)
+            self.warnings = list(stream.warnings) + list(self.rig.animator.warnings)
             return data
 
     def read_posted(self, data: bytes, name: str) -> bytes:
