@@ -1,4 +1,4 @@
-"""The `fapplayer` command: play | batch | sheet | info | fit | compare | say | visemes | demo.
+"""The `fapplayer` command: play | batch | sheet | info | fit | compare | say | visemes | export | view | demo.
 
 Each sub-command is one small function that turns arguments into calls of the library. Errors a
 user can fix arrive as `FapplayerError` and are printed as one line; nothing prints a traceback
@@ -71,13 +71,18 @@ def parse_values(text: str) -> list[float]:
     return values
 
 
+def add_face_arguments(parser) -> None:
+    """--face MESH and --fdp FDP, which every command that poses a face takes."""
+    parser.add_argument("--face", metavar="MESH", help="face mesh (VRML, OBJ, PLY, GLB); default the built-in head")
+    parser.add_argument("--fdp", metavar="FDP", help="feature points of --face (Xface .fdp or JSON)")
+
+
 def add_render_arguments(parser, default_size: str) -> None:
     """The face and picture options `fapplayer play` and `sheet` share."""
     from .render import VIEWS
     from .render.backend import BACKENDS
 
-    parser.add_argument("--face", metavar="MESH", help="face mesh (VRML, OBJ, PLY, GLB); default the built-in head")
-    parser.add_argument("--fdp", metavar="FDP", help="feature points of --face (Xface .fdp or JSON)")
+    add_face_arguments(parser)
     parser.add_argument("--size", default=default_size, metavar="WxH", help=f"picture size (default {default_size})")
     parser.add_argument("--view", choices=tuple(VIEWS), default="front")
     parser.add_argument("--background", default="studio", metavar="COLOUR",
@@ -471,6 +476,81 @@ def _say_demo(out, backend: str | None, quiet: bool) -> None:
     print(f"wrote {sheet}")
 
 
+def _cmd_export(args: argparse.Namespace) -> int:
+    """fapplayer export STREAM -o OUT.glb | export --face-only -o OUT.glb."""
+    from .export import export_animation, export_face
+    from .export.animation import audio_beside
+    from .output.files import check_outputs
+
+    if args.face_only == (args.stream is not None):
+        raise FapplayerError("give a STREAM to export, or --face-only for the rigged face alone (not both)")
+    if args.face_only and (args.audio or args.blender):
+        raise FapplayerError("--audio and --blender need a STREAM (--face-only writes no animation)")
+    if os.path.splitext(args.output)[1].lower() != ".glb":
+        raise FapplayerError(f"bad output {args.output!r}: expected a .glb file (binary glTF 2.0)")
+    copy = audio_beside(args.output, args.audio) if args.audio else None
+    check_outputs({"-o": args.output, "the audio copy": copy if copy is not None and str(copy) != args.audio else None},
+                  {"STREAM": args.stream, "--audio": args.audio, **face_inputs(args.face, args.fdp)})
+    face = face_from_args(args.face, args.fdp)
+    if args.face_only:
+        result = export_face(args.output, face=face)
+    else:
+        result = export_animation(args.stream, args.output, face=face, audio=args.audio, blender=args.blender)
+    for message in result.warnings:
+        print(f"warning: {message}", file=sys.stderr)
+    if not args.quiet:
+        what = f"{result.frames} frames, " if result.frames else "the face at rest, "
+        beside = f"; the audio beside it: {result.audio}" if result.audio is not None else ""
+        print(f"wrote {result.output}: {what}{result.targets} morph targets, {result.bytes / 1e6:.2f} MB{beside}",
+              file=sys.stderr)
+    return 0
+
+
+def _cmd_view(args: argparse.Namespace) -> int:
+    """fapplayer view [STREAM] [--html OUT.html]: the head in the browser."""
+    from .output.files import check_outputs
+
+    inputs = {"STREAM": args.stream, "--audio": args.audio, **face_inputs(args.face, args.fdp)}
+    if args.html:
+        from .web.page import write_page
+
+        check_outputs({"--html": args.html}, inputs)
+        out, warnings = write_page(args.html, args.stream, face=face_from_args(args.face, args.fdp), audio=args.audio)
+        for message in warnings:
+            print(f"warning: {message}", file=sys.stderr)
+        print(f"wrote {out}: open it in a browser (it needs no server)", file=sys.stderr)
+        return 0
+    from .output.video import audio_duration
+    from .stream import read_fap
+    from .web.server import Viewer, ViewServer
+
+    stream = read_fap(args.stream) if args.stream else None
+    if args.audio:
+        audio_duration(args.audio)  # a missing or unreadable sound is an error now, not in the page
+    viewer = Viewer(face=face_from_args(args.face, args.fdp), stream=stream, audio=args.audio)
+    for message in viewer.warnings:
+        print(f"warning: {message}", file=sys.stderr)
+    try:
+        server = ViewServer(viewer, args.port)
+    except OSError as exc:
+        raise FapplayerError(f"cannot listen on 127.0.0.1:{args.port}: {exc.strerror or exc}") from None
+    print(f"fapplayer view: {server.url} (Ctrl-C stops it)", flush=True)
+    if not args.no_browser:
+        import webbrowser
+
+        webbrowser.open(server.url)
+    try:
+        server.serve_forever()
+    except KeyboardInterrupt as exc:  # Ctrl-C is how a viewer ends; other stop signals report as usual
+        if getattr(exc, "signum", signal.SIGINT) != signal.SIGINT:
+            raise
+        print("fapplayer view: stopped", file=sys.stderr)
+        return 0
+    finally:
+        server.server_close()
+    return 0
+
+
 def _cmd_demo(args: argparse.Namespace) -> int:
     """fapplayer demo --out renders: what `make demo` runs."""
     from pathlib import Path
@@ -625,6 +705,30 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--expression", metavar="NAME:INTENSITY", help="an expression held under the speech, e.g. joy:0.6")
     p.add_argument("--quiet", action="store_true", help="no summary line")
     p.set_defaults(func=_cmd_visemes)
+
+    p = sub.add_parser("export", help="a .fap stream on a face as glTF 2.0 animation (.glb) for Blender or three.js",
+                       description="Write the face, its FAP morph targets, its jaw, neck, head and eye joints and "
+                                   "the stream as a glTF animation (docs/gltf.md).")
+    p.add_argument("stream", nargs="?", help="the .fap stream (not with --face-only)")
+    p.add_argument("-o", "--output", required=True, metavar="OUT.glb")
+    p.add_argument("--audio", metavar="WAV", help="the stream's sound: copied beside OUT.glb, named in its extras")
+    add_face_arguments(p)
+    p.add_argument("--blender", action="store_true",
+                   help="morph targets split by sign with weights in 0..1 (Blender clamps negative shape-key weights)")
+    p.add_argument("--face-only", action="store_true", help="the rigged face and its FAP morph basis, no animation")
+    p.add_argument("--quiet", action="store_true", help="no summary line")
+    p.set_defaults(func=_cmd_export)
+
+    p = sub.add_parser("view", help="the head in your browser: orbit, a timeline, a stream with its sound, drop files",
+                       description="Serve a local page on 127.0.0.1 that plays the face (and STREAM with --audio) "
+                                   "in three.js; drop a .fap or a .wav on it. --html writes one file instead.")
+    p.add_argument("stream", nargs="?", help="a .fap stream to play (or drop one on the page)")
+    p.add_argument("--audio", metavar="WAV", help="the stream's sound (the page's clock)")
+    add_face_arguments(p)
+    p.add_argument("--html", metavar="OUT.html", help="write one self-contained page that opens from disk, and exit")
+    p.add_argument("--port", type=int, default=0, help="the port on 127.0.0.1 (default: a free one)")
+    p.add_argument("--no-browser", action="store_true", help="print the page's address without opening a browser")
+    p.set_defaults(func=_cmd_view)
 
     p = sub.add_parser("demo", help="render the built-in demonstration (what `make demo` runs)")
     p.add_argument("--out", default="renders", help="folder for demo.mp4 and expressions.png (default renders)")
