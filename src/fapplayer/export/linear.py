@@ -79,8 +79,8 @@ def probe_value(animator: Animator, fap: int, far: bool = False) -> float:
 class Target:
     """What a morph target stands for: FAP `fap` at `value` (weight 1 is that value).
 
-    `side` is +1 or -1 for a target of one sign of a FAP whose two sides move differently, 0 for
-    one that serves both signs. A "corrective" target is what the primary one misses at `value`:
+    `side` is +1 or -1 for a target of one sign (a FAP whose two sides move differently, or a
+    unidirectional FAP: +1), 0 for one that serves both signs (weight = value / `value`). A "corrective" target is what the primary one misses at `value`:
     0 up to the primary's value, rising linearly to 1 at its own.
     """
 
@@ -346,18 +346,18 @@ def _build_targets(rig: LinearRig, neutral: np.ndarray, faps: Iterable[int] | No
     columns: list[np.ndarray] = []
     targets: list[Target] = []
     for k in wanted:
-        sides = (1.0, -1.0) if FAPS[k - 1].bidirectional else (1.0,)
-        first = None
-        for side in sides:
-            d = _residual(rig, near[k] if side > 0 else pose(k, -probe_value(animator, k)))
-            if side < 0 and first is not None and np.abs(d + first).max() <= ASYMMETRY * rig.length:
-                d = None  # the negative side is the positive side mirrored: one target does both
-            elif d.any():
+        value = probe_value(animator, k)
+        plus = _residual(rig, near[k])
+        minus = _residual(rig, pose(k, -value)) if FAPS[k - 1].bidirectional else None
+        if minus is not None and np.abs(minus + plus).max() <= ASYMMETRY * rig.length:
+            sides = [(0.0, plus)]  # the negative side is the positive one mirrored: one target serves both
+        else:
+            sides = [(1.0, plus)] + ([(-1.0, minus)] if minus is not None else [])
+        for side, d in sides:
+            if d.any():
                 d[np.linalg.norm(d, axis=1) <= SPARSE * rig.length] = 0.0
                 columns.append(d.ravel())
-                targets.append(Target(k, side if len(sides) == 2 else 0.0, "primary", side * probe_value(animator, k)))
-            if side > 0:
-                first = d if d is not None and d.any() else np.zeros_like(rig.rest)
+                targets.append(Target(k, side, "primary", (side or 1.0) * value))
     basis = np.column_stack(columns) if columns else np.zeros((3 * n, 0))
     # Corrective targets where the primary ones extrapolate badly: the far probe's miss.
     for k in wanted:
