@@ -1,10 +1,10 @@
 """Headless Chromium driven through the DevTools protocol, for the viewer's tests, benchmark and screenshots.
 
-Our own small client (a WebSocket over the standard library, RFC 6455, and five DevTools
+Our own small client (a WebSocket over the standard library, RFC 6455, and a few DevTools
 commands) rather than Playwright: the tests need to open a page, evaluate JavaScript, set the
-viewport and take a screenshot, and Playwright for Python would add a 40 MB driver to the test
-dependencies whose own browser download does not work offline; it would drive the same system
-Chromium through the same protocol. Software WebGL runs on SwiftShader (`FLAGS`).
+viewport and take a screenshot; Playwright for Python would add its bundled Node.js driver to
+the test dependencies, its own browser download does not work offline, and given the system
+Chromium it drives it through the same protocol. Software WebGL runs on SwiftShader (`FLAGS`).
 """
 from __future__ import annotations
 
