@@ -43,6 +43,7 @@ def server(face_and_animator, anger):
 
     viewer = Viewer(animator=face_and_animator[1], stream=anger, audio=shared_path("streams", "xface_sample.wav"))
     srv = ViewServer(viewer)
+    srv.anger_scene = viewer.scene  # a dropped stream replaces the scene: each test starts from this one
     srv.start()
     yield srv
     srv.shutdown()
@@ -52,6 +53,7 @@ def server(face_and_animator, anger):
 @pytest.fixture()
 def page(browser, server):
     browser.errors.clear()
+    server.viewer.scene = server.anger_scene
     browser.open(server.url + f"?size={SIZE[0]}x{SIZE[1]}")
     yield browser
     assert browser.errors == [], browser.errors
@@ -74,6 +76,25 @@ def assert_page_matches(page, animator, stream, frames, parts=("skin", "lower_te
 
 def test_page_shows_the_animators_vertices(page, face_and_animator, anger):
     assert_page_matches(page, face_and_animator[1], anger, [0, 20, 45, 60, 107])
+
+
+def test_three_shows_frame_k_at_exactly_k_over_fps(page, server, anger):
+    # three's own STEP sampling of the file's float32 key times, at every frame's time: the
+    # morph weights it sets are frame k's, not frame k - 1's (adjacent frames differ here).
+    from fapplayer.export.gltf import read_glb
+
+    glb = read_glb(server.viewer.scene)
+    anim = glb.json["animations"][0]
+    skin = next(i for i, n in enumerate(glb.json["nodes"]) if n.get("name") == "skin")
+    channel = next(c for c in anim["channels"] if c["target"] == {"node": skin, "path": "weights"})
+    sampler = anim["samplers"][channel["sampler"]]
+    weights = glb.accessor(sampler["output"]).reshape(len(glb.accessor(sampler["input"])), -1)
+    shown = page.evaluate(f"""(() => {{ const out = [];
+        for (let k = 0; k < {anger.n_frames}; k++) {{ window.fapplayer.show(k / {anger.fps}); out.push(window.fapplayer.weights('skin')); }}
+        return out; }})()""")
+    shown = np.asarray(shown, np.float32)
+    assert np.all(np.any(weights[1:anger.n_frames] != weights[:anger.n_frames - 1], axis=1))
+    np.testing.assert_array_equal(shown, weights[:anger.n_frames])
 
 
 def test_a_frame_looks_like_the_offline_render(page, face_and_animator, anger):
