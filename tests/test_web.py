@@ -164,6 +164,24 @@ def test_a_dropped_stream_plays_with_pythons_values(name, page, face_and_animato
     assert_page_matches(page, face_and_animator[1], stream, frames, parts=("skin", "l_eye_socket", "lower_teeth"))
 
 
+def test_a_dropped_sound_becomes_the_clock(page):
+    wav = shared_path("streams", "xface_sample.wav")
+    before = page.evaluate("window.fapplayer.audio.src")  # the server's sound, held as a blob
+    page.evaluate(f"""(async () => {{
+        const file = new File([new Uint8Array({json.dumps(list(wav.read_bytes()))})], 'dropped.wav', {{ type: 'audio/wav' }});
+        const dt = new DataTransfer(); dt.items.add(file);
+        window.dispatchEvent(new DragEvent('drop', {{ dataTransfer: dt, cancelable: true }}));
+        const audio = window.fapplayer.audio;
+        for (let i = 0; i < 400 && (audio.src === {json.dumps(before)} || audio.readyState < 1); i++)
+            await new Promise(r => setTimeout(r, 50));
+    }})()""")
+    assert page.evaluate("window.fapplayer.audio.src") != before
+    assert page.evaluate("window.fapplayer.audio.duration") == pytest.approx(4.29, abs=0.05)
+    page.evaluate("window.fapplayer.audio.currentTime = 2.0")
+    page.evaluate("new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))")
+    assert page.evaluate("window.fapplayer.state.audioTime") == pytest.approx(2.0, abs=1e-3)
+
+
 def test_a_dropped_bad_stream_is_one_error_line_and_the_scene_stays(page):
     before = page.evaluate("window.fapplayer.face.stream.frames")
     message = page.evaluate("""window.fapplayer.loadStream(new TextEncoder().encode('2.1 x 25 1\\n1 1 1\\n0 1'), 'bad.fap')

@@ -318,16 +318,13 @@ def _assign_skin(rig: LinearRig, neutral: np.ndarray) -> None:
         elif part.role in EYE_ROLES:
             eye = EYE_ROLES[part.role]
             skin[rows, J[eye if eye[0] in animator.eyes else "head"]] = 1.0
-        elif part.role in ("lower_teeth", "tongue") or part.role == "teeth" or part.role == "lash":
-            if part.role == "lash":
-                skin[rows, J["head"]] = 1.0
-            elif part.role == "teeth":
-                moved = jaw_moved[rows]
-                skin[rows, J["jaw"]] = moved
-                skin[rows, J["head"]] = ~moved
-            else:
-                skin[rows, J["jaw"]] = 1.0
-        else:
+        elif part.role == "teeth":  # both rows in one part: each vertex goes where the jaw probe says
+            moved = jaw_moved[rows]
+            skin[rows, J["jaw"]] = moved
+            skin[rows, J["head"]] = ~moved
+        elif part.role in ("lower_teeth", "tongue"):
+            skin[rows, J["jaw"]] = 1.0
+        else:  # upper teeth, lashes (their lid's motion is in the targets), other rigid parts
             skin[rows, J["head"]] = 1.0
 
 

@@ -88,8 +88,7 @@ class WebSocket:
         else:
             header += bytes([0x80 | 127]) + struct.pack(">Q", n)
         mask = os.urandom(4)
-        body = bytes(b ^ mask[i % 4] for i, b in enumerate(data)) if n < 4096 else _mask(data, mask)
-        self.sock.sendall(bytes(header) + mask + body)
+        self.sock.sendall(bytes(header) + mask + _mask(data, mask))
 
     def receive(self) -> str:
         """The next whole text message (fragments joined; pings answered)."""
@@ -236,7 +235,9 @@ class Chromium:
                 raise BrowserError(f"{url} did not load within {self.timeout:.0f} s")
             time.sleep(0.05)
         if ready:
-            while self.evaluate(f"typeof ({ready.split('.ready')[0]}) !== 'undefined'") is not True:
+            # The page's script may not have run yet: wait until `ready` can be evaluated at all.
+            probe = f"(() => {{ try {{ return ({ready}) !== undefined; }} catch (e) {{ return false; }} }})()"
+            while self.evaluate(probe, wait=False) is not True:
                 if time.monotonic() > deadline:
                     raise BrowserError(f"{url}: {ready} never appeared; page errors: {self.errors}")
                 time.sleep(0.05)
