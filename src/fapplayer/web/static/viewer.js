@@ -175,7 +175,9 @@ class Face {
     }
     const material = new THREE.ShaderMaterial({
       uniforms, defines, vertexShader: VERTEX, fragmentShader: FRAGMENT,
-      side: source.side, transparent: source.transparent, depthWrite: source.depthWrite,
+      // Blended parts write depth as pyrender draws them (GLTFLoader turns depth writes off for
+      // BLEND); their triangles are ordered far to near (Part.sortTriangles), as the renderer's are.
+      side: source.side, transparent: source.transparent, depthWrite: true,
     });
     this.uniforms.push(uniforms);
     mesh.material = material;
@@ -318,10 +320,11 @@ class Part {
   }
 
   // Blended triangles far to near from the camera, as the offline renderer orders them.
-  sortTriangles(cameraPosition) {
+  // `unitsPerMetre` takes the camera into the mesh's own units (the skeleton scales them to metres).
+  sortTriangles(cameraPosition, unitsPerMetre) {
     if (!this.mesh.material.transparent || !this.index) return;
     const f = this.index, p = this.position.array, count = f.length / 3;
-    const local = this.mesh.worldToLocal(cameraPosition.clone());
+    const local = this.mesh.worldToLocal(cameraPosition.clone()).multiplyScalar(unitsPerMetre);
     const order = new Array(count), distance = new Float32Array(count);
     for (let t = 0; t < count; t++) {
       let x = 0, y = 0, z = 0;
@@ -407,7 +410,7 @@ function setView(name) {
 }
 
 function sortBlended() {
-  if (face) for (const part of face.parts) part.sortTriangles(camera.position);
+  if (face) for (const part of face.parts) part.sortTriangles(camera.position, 1 / face.metresPerUnit);
 }
 
 function resize() {
