@@ -10,7 +10,8 @@ CPU WebGL, as on a machine without a GPU). Measured in the same run, per round:
 - "playing": the stream played on the page's clock, morph targets applied in JavaScript (the
   page's way) and normals recomputed;
 - "playing, shader morph": the same with three's own morphing in the vertex shader (`?morph=shader`);
-- "playing, no antialias": the page's way without WebGL's multisampling (`?aa=0`).
+- "playing, antialias": the page's way with WebGL's multisampling (`?aa=1`; the page leaves it
+  off on a software rasteriser, on with a GPU).
 Draws per second are the page's requestAnimationFrame draws over --seconds; "pose ms" is the
 mean time the page spends posing a frame (mixer, morphs, normals). The machine is shared: the
 load average is printed with the figures.
@@ -30,7 +31,7 @@ from fapplayer.demostreams import demo_stream  # noqa: E402
 from fapplayer.web.headless import Chromium, find_chromium  # noqa: E402
 from fapplayer.web.server import Viewer, ViewServer  # noqa: E402
 
-CASES = {"idle": "", "playing": "", "playing, shader morph": "&morph=shader", "playing, no antialias": "&aa=0"}
+CASES = {"idle": "", "playing": "", "playing, shader morph": "&morph=shader", "playing, antialias": "&aa=1"}
 
 
 def measure(browser: Chromium, url: str, seconds: float, play: bool) -> dict:

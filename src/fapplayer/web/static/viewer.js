@@ -26,7 +26,19 @@ const timeline = document.getElementById('timeline');
 const clock = document.getElementById('clock');
 const playButton = document.getElementById('play');
 
-const renderer = new THREE.WebGLRenderer({ antialias: params.get('aa') !== '0', preserveDrawingBuffer: true });
+// Multisampling costs about 1.8x the frame on a software rasteriser (benchmarks/bench_web.py), for
+// smoother edges only: it is on where WebGL runs on a GPU, off on SwiftShader or llvmpipe; ?aa=0|1 decides.
+function softwareWebGL() {
+  const gl = document.createElement('canvas').getContext('webgl2');
+  if (!gl) return false;
+  const info = gl.getExtension('WEBGL_debug_renderer_info');
+  const name = String(info ? gl.getParameter(info.UNMASKED_RENDERER_WEBGL) : gl.getParameter(gl.RENDERER));
+  const lose = gl.getExtension('WEBGL_lose_context');
+  if (lose) lose.loseContext();
+  return /swiftshader|llvmpipe|softpipe|software/i.test(name);
+}
+const antialias = params.has('aa') ? params.get('aa') !== '0' : !softwareWebGL();
+const renderer = new THREE.WebGLRenderer({ antialias, preserveDrawingBuffer: true });
 renderer.outputColorSpace = THREE.LinearSRGBColorSpace;
 renderer.setPixelRatio(fixedSize ? 1 : window.devicePixelRatio);
 stage.appendChild(renderer.domElement);
@@ -554,6 +566,7 @@ async function start() {
 
 // What tests and benchmarks (and the curious, from the console) can ask the page.
 window.fapplayer = {
+  antialias,
   ready: start().then(() => true, (err) => { showNote(String(err.message || err), true); throw err; }),
   state, stats,
   play, pause, setTime,
