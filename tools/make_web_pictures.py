@@ -5,8 +5,8 @@
 - renders/view.png: the viewer's page (`fapplayer view`) in headless Chromium, 960x600, with its
   timeline, playing the demonstration stream, three-quarter view;
 - renders/gltf_vs_play.png: the same frame rendered by `fapplayer play` (left) and by the page
-  from the exported .glb (right), front and three-quarter at 480x360; the SSIM of each pair is
-  printed (and drawn under it).
+  from the exported .glb (right), front and three-quarter at 480x360, antialiased as with a GPU
+  (`?aa=1`); the SSIM of each pair is printed (and drawn under it).
 """
 from __future__ import annotations
 
@@ -51,7 +51,7 @@ def main() -> int:
     server.start()
     try:
         with Chromium((960, 600)) as browser:
-            browser.open(server.url + "?view=three-quarter")
+            browser.open(server.url + "?view=three-quarter&aa=1")
             browser.evaluate(f"window.fapplayer.show({k / stream.fps!r})")
             save_png(browser.screenshot(), out / "view.png")
             print(f"wrote {out / 'view.png'}: frame {k} of the demonstration stream")
@@ -62,7 +62,7 @@ def main() -> int:
             for view in ("front", "three-quarter"):
                 with Renderer(face, size, view=view) as renderer:
                     offline = np.array(renderer.render(pose.parts))
-                browser.open(server.url + f"?size={size[0]}x{size[1]}&view={view}")
+                browser.open(server.url + f"?size={size[0]}x{size[1]}&view={view}&aa=1")
                 browser.evaluate(f"window.fapplayer.show({float(pose.time)!r})")
                 page = browser.screenshot()
                 score = compare_images(offline, page)
