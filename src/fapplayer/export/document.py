@@ -122,6 +122,7 @@ class DocumentBuilder:
         self.mesh_nodes: dict[str, int] = {}
         self.mesh_targets: dict[str, list[int]] = {}  # part -> indices of rig targets its mesh holds
         self.splits = {p.name: split_seams(self.face.parts[p.name]) for p in rig.parts}
+        self.images: dict[int, int] = {}  # id() of a PIL image -> its glTF image (both irises share one)
         # The targets written: the rig's, or their split for Blender (split_signs).
         self.targets = rig.targets
         self.entries = list(rig.target_list)
@@ -191,11 +192,9 @@ class DocumentBuilder:
         return self.doc.add("materials", item)
 
     def _image(self, image, mode: str) -> int:
-        cache = self.__dict__.setdefault("_images", {})
-        key = id(image)
-        if key not in cache:
-            cache[key] = self.doc.image(_png(image.convert(mode)))
-        return cache[key]
+        if id(image) not in self.images:
+            self.images[id(image)] = self.doc.image(_png(image.convert(mode)))
+        return self.images[id(image)]
 
     def mesh(self, layout) -> int:
         """Mesh and node of one part: skinned, with the targets that move it."""
