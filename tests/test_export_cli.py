@@ -102,3 +102,32 @@ def test_view_serves_until_ctrl_c(tmp_path):
             proc.wait()
     assert proc.returncode == 0 and err.strip().endswith("stopped")
     assert os.listdir(tmp_path) == []
+
+
+def test_a_signal_during_export_leaves_nothing(tmp_path):
+    import time
+
+    import numpy as np
+
+    from fapplayer.stream import FapStream, write_fap
+
+    stream = tmp_path / "long.fap"  # a minute at 25 fps: still fitting frames when the signal comes
+    v = np.zeros((1500, 68))
+    v[:, 2] = 300 + 300 * np.sin(np.arange(1500) / 7.0)
+    write_fap(FapStream.from_values(v, fps=25.0), stream)
+    out = tmp_path / "out"
+    env = {**os.environ, "PYTHONPATH": str(PROJECT / "src")}
+    proc = subprocess.Popen([sys.executable, "-m", "fapplayer", "export", str(stream), "-o", str(out / "a.glb"),
+                             "--audio", str(shared_path("streams", "xface_sample.wav"))],
+                            stderr=subprocess.PIPE, text=True, env=env)
+    try:
+        time.sleep(6)
+        assert proc.poll() is None
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 128 + signal.SIGTERM and err.strip() == "error: stopped by SIGTERM", err
+    assert os.listdir(out) == []  # neither the .glb nor the audio's copy, nor a partial file
