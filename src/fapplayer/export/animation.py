@@ -13,10 +13,17 @@ from pathlib import Path
 
 import numpy as np
 
+from typing import TYPE_CHECKING
+
 from ..errors import FapplayerError, OutputError
 from ..stopping import raise_if_stopped
 from .document import METRES_PER_UNIT, DocumentBuilder
 from .linear import JOINTS, NECK_JOINT_SHARE, FrameFit, LinearRig, build_linear_rig
+
+if TYPE_CHECKING:
+    from ..animate import Animator
+    from ..face import FaceModel
+    from ..stream import FapStream
 
 
 @dataclass
@@ -40,7 +47,7 @@ def audio_beside(output: str | os.PathLike, audio: str | os.PathLike) -> Path:
     return out.with_suffix(src.suffix.lower() or ".wav")
 
 
-def rig_for(face=None, animator=None) -> LinearRig:
+def rig_for(face: FaceModel | None = None, animator: Animator | None = None) -> LinearRig:
     """The LinearRig of `animator`, or of a new Animator of `face` (default: the built-in head)."""
     from ..animate import Animator
     from ..face import default_face
@@ -50,7 +57,7 @@ def rig_for(face=None, animator=None) -> LinearRig:
     return build_linear_rig(animator)
 
 
-def fit_stream(rig: LinearRig, stream) -> list[FrameFit]:
+def fit_stream(rig: LinearRig, stream: FapStream) -> list[FrameFit]:
     """Every frame of `stream` fitted to the rig (stopping between frames when a stop signal came)."""
     fits = []
     for fit in rig.fits(stream):
@@ -59,7 +66,7 @@ def fit_stream(rig: LinearRig, stream) -> list[FrameFit]:
     return fits
 
 
-def glb_bytes(rig: LinearRig, stream=None, fits: list[FrameFit] | None = None, *, blender: bool = False,
+def glb_bytes(rig: LinearRig, stream: FapStream | None = None, fits: list[FrameFit] | None = None, *, blender: bool = False,
               audio: dict | None = None) -> bytes:
     """The .glb of a rig, animated by a stream's `fits` when given (see document.py)."""
     builder = DocumentBuilder(rig)
@@ -80,7 +87,7 @@ def glb_bytes(rig: LinearRig, stream=None, fits: list[FrameFit] | None = None, *
     return doc.glb()
 
 
-def describe(builder: DocumentBuilder, stream=None) -> dict:
+def describe(builder: DocumentBuilder, stream: FapStream | None = None) -> dict:
     """The file's `extras.fapplayer`: units, targets, joints, the renderer's look, the stream's timing."""
     from .. import __version__
     from ..mpeg4 import FAPS
@@ -131,8 +138,10 @@ def describe(builder: DocumentBuilder, stream=None) -> dict:
     return out
 
 
-def export_animation(stream, output: str | os.PathLike, *, face=None, animator=None, audio=None,
-                     blender: bool = False, rig: LinearRig | None = None) -> ExportResult:
+def export_animation(stream: FapStream | str | os.PathLike, output: str | os.PathLike, *,
+                     face: FaceModel | None = None, animator: Animator | None = None,
+                     audio: str | os.PathLike | None = None, blender: bool = False,
+                     rig: LinearRig | None = None) -> ExportResult:
     """Write `stream` (a FapStream or a .fap path) on a face as an animated .glb (what `fapplayer export` does)."""
     from ..output.files import atomic_path, check_outputs
     from ..stream import as_stream
@@ -173,7 +182,8 @@ def export_animation(stream, output: str | os.PathLike, *, face=None, animator=N
     return ExportResult(out, len(data), len(fits), _target_count(data), Path(copy) if copy else None, warnings)
 
 
-def export_face(output: str | os.PathLike, *, face=None, animator=None, rig: LinearRig | None = None) -> ExportResult:
+def export_face(output: str | os.PathLike, *, face: FaceModel | None = None, animator: Animator | None = None,
+                rig: LinearRig | None = None) -> ExportResult:
     """Write the rigged face alone, its FAP morph basis at rest and no animation (`fapplayer export --face-only`)."""
     from ..output.files import atomic_path, check_outputs
 

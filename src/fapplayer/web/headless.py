@@ -19,7 +19,11 @@ import subprocess
 import tempfile
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 from urllib.parse import urlsplit
+
+if TYPE_CHECKING:
+    import numpy as np
 
 #: Flags that make headless Chromium work here: software WebGL (SwiftShader through ANGLE), no
 #: sandbox (containers run as root), nothing fetched from the network, a fresh profile.
@@ -216,7 +220,7 @@ class Chromium:
             if params.get("type") == "error":
                 self.errors.append(args)
 
-    def evaluate(self, expression: str, *, wait: bool = True):
+    def evaluate(self, expression: str, *, wait: bool = True) -> object:
         """The value of a JavaScript expression in the page (a promise is awaited); page errors raise."""
         result = self.call("Runtime.evaluate", expression=expression, awaitPromise=wait, returnByValue=True,
                            timeout=int(self.timeout * 1000))
@@ -243,7 +247,7 @@ class Chromium:
                 time.sleep(0.05)
             self.evaluate(ready)
 
-    def screenshot(self):
+    def screenshot(self) -> "np.ndarray":
         """The page as (h, w, 3) uint8 RGB."""
         import io
 

@@ -17,7 +17,15 @@ import json
 import posixpath
 import re
 from importlib import resources
+from os import PathLike
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from ..animate import Animator
+    from ..export.linear import LinearRig
+    from ..face import FaceModel
+    from ..stream import FapStream
 
 #: The vendored modules (paths under static/three/) and the bare names the viewer imports them by.
 MODULES = {
@@ -95,7 +103,9 @@ def self_contained_page(glb: bytes, audio: bytes | None = None, audio_type: str 
     return _fill(imports, config, f'<script type="module">\n{viewer}\n</script>')
 
 
-def write_page(output, stream=None, *, face=None, animator=None, audio=None, rig=None):
+def write_page(output: str | PathLike, stream: FapStream | str | PathLike | None = None, *,
+               face: FaceModel | None = None, animator: Animator | None = None,
+               audio: str | PathLike | None = None, rig: LinearRig | None = None) -> tuple[Path, list[str]]:
     """Write the self-contained viewer of a face (animated by `stream`, with `audio`) to `output`
     (`fapplayer view --html`); returns the path and the warnings."""
     import os

@@ -17,8 +17,15 @@ from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from pathlib import Path
 from urllib.parse import parse_qs, unquote, urlsplit
 
+from typing import TYPE_CHECKING
+
 from ..errors import FapplayerError
 from .page import served_page, static_dir
+
+if TYPE_CHECKING:
+    from ..animate import Animator
+    from ..face import FaceModel
+    from ..stream import FapStream
 
 #: The largest .fap the page may post (a 10-minute stream at 25 fps with every FAP is about 20 MB).
 MAX_STREAM_BYTES = 64 * 1024 * 1024
@@ -30,8 +37,8 @@ TYPES = {".js": "text/javascript; charset=utf-8", ".html": "text/html; charset=u
 class Viewer:
     """What the server shows: a face's LinearRig, the current scene (.glb bytes) and the audio."""
 
-    def __init__(self, *, face=None, animator=None, stream=None, audio: str | os.PathLike | None = None,
-                 blender: bool = False):
+    def __init__(self, *, face: FaceModel | None = None, animator: Animator | None = None,
+                 stream: FapStream | None = None, audio: str | os.PathLike | None = None):
         from ..export.animation import rig_for
 
         self.rig = rig_for(face, animator)
@@ -40,7 +47,7 @@ class Viewer:
         self.warnings: list[str] = []
         self.scene = self.make_scene(stream)
 
-    def make_scene(self, stream) -> bytes:
+    def make_scene(self, stream: FapStream | None) -> bytes:
         """The .glb of the face animated by `stream` (None: the face at rest)."""
         from ..export.animation import fit_stream, glb_bytes
 
