@@ -100,3 +100,17 @@ def test_the_self_contained_page_rewrites_every_relative_import():
     assert bare_name("build/three.module.js") == "three"
     with pytest.raises(ValueError, match="not vendored"):
         rewrite_imports("import { x } from './missing.js';", "build/three.module.js")
+
+
+def test_a_page_that_leaves_mid_answer_is_no_error(server, capfd):
+    import socket
+    import time
+
+    for _ in range(3):  # a reload or a closed tab while the scene is on its way
+        sock = socket.create_connection(server.server_address, timeout=10)
+        sock.sendall(f"GET /scene.glb HTTP/1.1\r\nHost: 127.0.0.1:{server.server_address[1]}\r\n\r\n".encode())
+        sock.recv(16)
+        sock.close()
+    time.sleep(0.5)
+    assert request(server, "GET", "/")[0] == 200  # still serving
+    assert capfd.readouterr().err == ""

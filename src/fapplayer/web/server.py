@@ -91,6 +91,15 @@ class ViewServer(ThreadingHTTPServer):
         port = self.server_address[1]
         return host in (f"{HOST}:{port}", f"localhost:{port}")
 
+    def handle_error(self, request, client_address) -> None:
+        """A page that went away mid-answer (a reload, a closed tab) is no error; anything else is one line."""
+        import sys
+
+        error = sys.exc_info()[1]
+        if isinstance(error, (BrokenPipeError, ConnectionResetError, ConnectionAbortedError, TimeoutError)):
+            return
+        print(f"warning: fapplayer view: a request failed: {type(error).__name__}: {error}", file=sys.stderr)
+
     def start(self) -> threading.Thread:
         """Serve in a background thread (tests, benchmarks); `shutdown()` stops it."""
         thread = threading.Thread(target=self.serve_forever, name="fapplayer-view", daemon=True)

@@ -157,7 +157,6 @@ class Face {
   get duration() { return this.stream ? this.stream.duration : 0; }
 
   preparePart(mesh) {
-    const geometry = mesh.geometry;
     const source = mesh.material;
     const finish = source.userData || {};
     const uniforms = {
