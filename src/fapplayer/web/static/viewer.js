@@ -26,8 +26,8 @@ const timeline = document.getElementById('timeline');
 const clock = document.getElementById('clock');
 const playButton = document.getElementById('play');
 
-// Multisampling costs 1.8 to 2.3 times the frame on a software rasteriser (benchmarks/bench_web.py), for
-// smoother edges only: it is on where WebGL runs on a GPU, off on SwiftShader or llvmpipe; ?aa=0|1 decides.
+// Multisampling costs 1.8 to 2.3 times the frame on a software rasteriser (benchmarks/bench_web.py)
+// for smoother edges only: on where WebGL runs on a GPU, off on SwiftShader or llvmpipe; ?aa=0|1 decides.
 function softwareWebGL() {
   const gl = document.createElement('canvas').getContext('webgl2');
   if (!gl) return false;
