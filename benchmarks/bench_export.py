@@ -129,7 +129,8 @@ def main() -> int:
         s = read_fap(SHARED / name)
         far, rms, where = worst(read_glb(glb_bytes(rig, s, fit_stream(rig, s))), animator, s)
         overall = max(overall, far)
-        print(f"  {name:30s} {s.n_frames:4d} frames: worst {10 * far:.3f} mm ({where}), worst frame RMS {10 * rms:.3f} mm")
+        print(f"  {name:30s} {s.n_frames:4d} frames: worst {10 * far:.3f} mm ({where}), "
+              f"worst frame RMS {10 * rms:.3f} mm")
     print(f"worst vertex over the 7 shared streams: {10 * overall:.3f} mm (goal <= 3)")
 
     if args.no_faps:

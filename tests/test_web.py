@@ -63,7 +63,8 @@ def page_vertices(page, name: str) -> np.ndarray:
     return np.asarray(page.evaluate(f"window.fapplayer.vertices({json.dumps(name)})"), float).reshape(-1, 3)
 
 
-def assert_page_matches(page, animator, stream, frames, parts=("skin", "lower_teeth", "l_sclera", "tongue", "l_lashes")):
+def assert_page_matches(page, animator, stream, frames,
+                        parts=("skin", "lower_teeth", "l_sclera", "tongue", "l_lashes")) -> None:
     """At each frame's time the page's vertices (read back from three.js) are within 3 mm of the Animator's."""
     times = stream.frame_times()
     for pose in animator.frames(stream, only=frames):
@@ -90,7 +91,10 @@ def test_three_shows_frame_k_at_exactly_k_over_fps(page, server, anger):
     sampler = anim["samplers"][channel["sampler"]]
     weights = glb.accessor(sampler["output"]).reshape(len(glb.accessor(sampler["input"])), -1)
     shown = page.evaluate(f"""(() => {{ const out = [];
-        for (let k = 0; k < {anger.n_frames}; k++) {{ window.fapplayer.show(k / {anger.fps}); out.push(window.fapplayer.weights('skin')); }}
+        for (let k = 0; k < {anger.n_frames}; k++) {{
+            window.fapplayer.show(k / {anger.fps});
+            out.push(window.fapplayer.weights('skin'));
+        }}
         return out; }})()""")
     shown = np.asarray(shown, np.float32)
     assert np.all(np.any(weights[1:anger.n_frames] != weights[:anger.n_frames - 1], axis=1))
@@ -155,8 +159,8 @@ def test_a_dropped_stream_plays_with_pythons_values(name, page, face_and_animato
         const file = new File([new Uint8Array({json.dumps(data)})], {json.dumps(name)});
         const dt = new DataTransfer(); dt.items.add(file);
         window.dispatchEvent(new DragEvent('drop', {{ dataTransfer: dt, cancelable: true }}));
-        for (let i = 0; i < 600 && !(window.fapplayer.face.stream && window.fapplayer.face.stream.source === {json.dumps(name)}); i++)
-            await new Promise(r => setTimeout(r, 50));
+        const arrived = () => window.fapplayer.face.stream && window.fapplayer.face.stream.source === {json.dumps(name)};
+        for (let i = 0; i < 600 && !arrived(); i++) await new Promise(r => setTimeout(r, 50));
     }})()""")
     stream = read_fap(path)
     assert page.evaluate("window.fapplayer.face.stream.frames") == stream.n_frames
@@ -168,7 +172,8 @@ def test_a_dropped_sound_becomes_the_clock(page):
     wav = shared_path("streams", "xface_sample.wav")
     before = page.evaluate("window.fapplayer.audio.src")  # the server's sound, held as a blob
     page.evaluate(f"""(async () => {{
-        const file = new File([new Uint8Array({json.dumps(list(wav.read_bytes()))})], 'dropped.wav', {{ type: 'audio/wav' }});
+        const bytes = new Uint8Array({json.dumps(list(wav.read_bytes()))});
+        const file = new File([bytes], 'dropped.wav', {{ type: 'audio/wav' }});
         const dt = new DataTransfer(); dt.items.add(file);
         window.dispatchEvent(new DragEvent('drop', {{ dataTransfer: dt, cancelable: true }}));
         const audio = window.fapplayer.audio;
@@ -184,8 +189,9 @@ def test_a_dropped_sound_becomes_the_clock(page):
 
 def test_a_dropped_bad_stream_is_one_error_line_and_the_scene_stays(page):
     before = page.evaluate("window.fapplayer.face.stream.frames")
-    message = page.evaluate("""window.fapplayer.loadStream(new TextEncoder().encode('2.1 x 25 1\\n1 1 1\\n0 1'), 'bad.fap')
-                               .then(() => 'loaded', e => e.message)""")
+    message = page.evaluate("""window.fapplayer
+        .loadStream(new TextEncoder().encode('2.1 x 25 1\\n1 1 1\\n0 1'), 'bad.fap')
+        .then(() => 'loaded', e => e.message)""")
     assert message.startswith("error: bad.fap:") and "\n" not in message.strip(), message
     assert page.evaluate("window.fapplayer.face.stream.frames") == before
 
@@ -202,6 +208,7 @@ def test_the_self_contained_file_opens_from_disk(browser, tmp_path, face_and_ani
     browser.open(out.as_uri() + f"?size={SIZE[0]}x{SIZE[1]}")
     assert browser.evaluate("window.fapplayer.audio.duration") > 1.0  # the embedded sound plays
     assert_page_matches(browser, face_and_animator[1], stream, [0, 30], parts=("skin", "lower_teeth"))
-    message = browser.evaluate("window.fapplayer.loadStream(new Uint8Array(4), 'x.fap').then(() => 'loaded', e => e.message)")
+    message = browser.evaluate(
+        "window.fapplayer.loadStream(new Uint8Array(4), 'x.fap').then(() => 'loaded', e => e.message)")
     assert "fapplayer view" in message  # reading a .fap needs the server, and the page says so
     assert browser.errors == []

@@ -66,8 +66,8 @@ def fit_stream(rig: LinearRig, stream: FapStream) -> list[FrameFit]:
     return fits
 
 
-def glb_bytes(rig: LinearRig, stream: FapStream | None = None, fits: list[FrameFit] | None = None, *, blender: bool = False,
-              audio: dict | None = None) -> bytes:
+def glb_bytes(rig: LinearRig, stream: FapStream | None = None, fits: list[FrameFit] | None = None, *,
+              blender: bool = False, audio: dict | None = None) -> bytes:
     """The .glb of a rig, animated by a stream's `fits` when given (see document.py)."""
     builder = DocumentBuilder(rig)
     if fits is not None and blender:

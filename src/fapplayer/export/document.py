@@ -159,9 +159,10 @@ class DocumentBuilder:
         for k, name in enumerate(JOINTS):
             ibm[k, :3, 3] = -pivots[name]
         # glTF matrices are column-major: the transpose's rows are the columns.
+        columns = np.ascontiguousarray(ibm.transpose(0, 2, 1)).reshape(-1, 16).astype(np.float32)
         self.skin = self.doc.add("skins", {
             "name": "fapplayer", "skeleton": self.nodes["base"], "joints": [self.nodes[n] for n in JOINTS],
-            "inverseBindMatrices": self.doc.accessor(np.ascontiguousarray(ibm.transpose(0, 2, 1)).reshape(-1, 16).astype(np.float32))})
+            "inverseBindMatrices": self.doc.accessor(columns)})
         return root
 
     def material(self, part: FacePart) -> int:

@@ -61,8 +61,8 @@ class Gltf:
         """An accessor over `array` (count,) or (count, width) of a glTF component type."""
         a = np.ascontiguousarray(array)
         width = 1 if a.ndim == 1 else a.shape[1]
-        item = {"bufferView": self.view(a.tobytes(), target, max(4, a.dtype.itemsize)), "componentType": COMPONENT[a.dtype],
-                "count": int(a.shape[0]), "type": TYPE[width]}
+        item = {"bufferView": self.view(a.tobytes(), target, max(4, a.dtype.itemsize)),
+                "componentType": COMPONENT[a.dtype], "count": int(a.shape[0]), "type": TYPE[width]}
         if normalized:
             item["normalized"] = True
         if bounds:
@@ -82,7 +82,8 @@ class Gltf:
         v = np.ascontiguousarray(values, dtype=np.float32)
         item = {"componentType": 5126, "count": int(count), "type": "VEC3",
                 "sparse": {"count": int(len(idx)),
-                           "indices": {"bufferView": self.view(idx.astype(kind).tobytes()), "componentType": COMPONENT[np.dtype(kind)]},
+                           "indices": {"bufferView": self.view(idx.astype(kind).tobytes()),
+                                       "componentType": COMPONENT[np.dtype(kind)]},
                            "values": {"bufferView": self.view(v.tobytes())}}}
         # The bounds are those of the whole accessor, zeros included (when some are left).
         full = v if len(idx) == count else np.concatenate([v, np.zeros((1, 3), np.float32)])

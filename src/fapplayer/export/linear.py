@@ -80,8 +80,9 @@ class Target:
     """What a morph target stands for: FAP `fap` at `value` (weight 1 is that value).
 
     `side` is +1 or -1 for a target of one sign (a FAP whose two sides move differently, or a
-    unidirectional FAP: +1), 0 for one that serves both signs (weight = value / `value`). A "corrective" target is what the primary one misses at `value`:
-    0 up to the primary's value, rising linearly to 1 at its own.
+    unidirectional FAP: +1), 0 for one that serves both signs (weight = value / `value`). A
+    "corrective" target is what the primary one misses at `value`: 0 up to the primary's value,
+    rising linearly to 1 at its own.
     """
 
     fap: int
@@ -150,8 +151,8 @@ class LinearRig:
     anchors: dict[str, np.ndarray] = field(default_factory=dict)  # joint -> rigid vertex indices
     warnings: list[str] = field(default_factory=list)
     length: float = 1.0  # the face's ES0, which the probes and thresholds are shares of
-    normal_factor: tuple | None = None
-    skin_rows: tuple | None = None  # the distinct rows of `skin` and the row of each vertex  # Cholesky factor of the fit's normal equations (`prepare`)
+    normal_factor: tuple | None = None  # Cholesky factor of the fit's normal equations (`prepare`)
+    skin_rows: tuple | None = None  # the distinct rows of `skin` and the row of each vertex
 
     @property
     def n_targets(self) -> int:
@@ -201,7 +202,10 @@ class LinearRig:
         else:
             m[J["jaw_neck"]], m[J["jaw"]] = neck, head
         for eye in ("l_eye", "r_eye"):
-            m[J[eye]] = head @ rigid_fit(rest[self.anchors[eye]], local(self.anchors[eye])) if eye in self.anchors else head
+            if eye in self.anchors:
+                m[J[eye]] = head @ rigid_fit(rest[self.anchors[eye]], local(self.anchors[eye]))
+            else:
+                m[J[eye]] = head
         return m
 
     def unskin(self, y: np.ndarray, joints: np.ndarray) -> np.ndarray:
@@ -264,14 +268,19 @@ def build_linear_rig(animator: Animator, faps: Iterable[int] | None = None) -> L
     rig = LinearRig(animator, layouts, rest, np.zeros((len(rest), len(JOINTS))), sp.csc_matrix((3 * len(rest), 0)),
                     [], {}, {}, warnings)
     rig.length = float(face.fapu.ES) * 1024.0
-    rig.pivots = {"base": np.zeros(3), "neck": np.asarray(animator.pivot, float), "head": np.asarray(animator.pivot, float)}
-    hinge = animator.hinge
-    jaw_point = np.asarray(hinge.pivot, float) if hinge is not None else np.asarray(face.feature_points["2.1"].position
-                                                                                  if "2.1" in face.feature_points else animator.pivot, float)
+    pivot = np.asarray(animator.pivot, float)
+    rig.pivots = {"base": np.zeros(3), "neck": pivot, "head": pivot}
+    # The jaw turns about its hinge; without one it only translates, from the chin (or the pivot).
+    if animator.hinge is not None:
+        jaw_point = np.asarray(animator.hinge.pivot, float)
+    elif "2.1" in face.feature_points:
+        jaw_point = np.asarray(face.feature_points["2.1"].position, float)
+    else:
+        jaw_point = pivot
     for j in ("jaw_base", "jaw_neck", "jaw"):
         rig.pivots[j] = jaw_point
     for side, eye in (("l", "l_eye"), ("r", "r_eye")):
-        rig.pivots[eye] = np.asarray(animator.eyes[side][0], float) if side in animator.eyes else np.asarray(animator.pivot, float)
+        rig.pivots[eye] = np.asarray(animator.eyes[side][0], float) if side in animator.eyes else pivot
 
     neutral = rig.stacked(animator.pose(np.zeros(len(FAPS))).parts)
     _assign_skin(rig, neutral)
@@ -294,7 +303,8 @@ def _assign_skin(rig: LinearRig, neutral: np.ndarray) -> None:
     has_jaw = animator.hinge is not None
     # Which vertices of the rigid parts ride on the jaw: those the jaw probe moves (a "teeth"
     # part holds both rows; the tongue and lower teeth ride whole).
-    jaw_moved = np.linalg.norm(rig.stacked(animator.pose(_jaw_probe(animator)).parts) - neutral, axis=1) > STILL * rig.length
+    opened = rig.stacked(animator.pose(_jaw_probe(animator)).parts)
+    jaw_moved = np.linalg.norm(opened - neutral, axis=1) > STILL * rig.length
     for layout in rig.parts:
         part = face.parts[layout.name]
         rows = slice(layout.start, layout.stop)

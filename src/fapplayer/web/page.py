@@ -62,6 +62,10 @@ def rewrite_imports(source: str, path: str) -> str:
     return _RELATIVE_IMPORT.sub(bare, source)
 
 
+def _data_url(kind: str, data: bytes) -> str:
+    return f"data:{kind};base64," + base64.b64encode(data).decode("ascii")
+
+
 def _template() -> str:
     return (static_dir() / "index.html").read_text(encoding="utf-8")
 
@@ -93,12 +97,12 @@ def self_contained_page(glb: bytes, audio: bytes | None = None, audio_type: str 
     imports = {}
     for path in MODULES:
         source = rewrite_imports((root / path).read_text(encoding="utf-8"), path)
-        imports[bare_name(path)] = "data:text/javascript;base64," + base64.b64encode(source.encode("utf-8")).decode("ascii")
+        imports[bare_name(path)] = _data_url("text/javascript", source.encode("utf-8"))
     viewer = (static_dir() / "viewer.js").read_text(encoding="utf-8")
     if "</script" in viewer.lower():
         raise ValueError("viewer.js must not contain '</script' (it is inlined)")
     config = {"scene": None, "sceneData": base64.b64encode(glb).decode("ascii"),
-              "audio": None if audio is None else f"data:{audio_type};base64," + base64.b64encode(audio).decode("ascii"),
+              "audio": None if audio is None else _data_url(audio_type, audio),
               "drop": False}
     return _fill(imports, config, f'<script type="module">\n{viewer}\n</script>')
 

@@ -153,7 +153,8 @@ class Handler(BaseHTTPRequestHandler):
             except OSError as exc:
                 self._refuse(HTTPStatus.NOT_FOUND, f"error: {viewer.audio}: {exc.strerror or exc}")
                 return
-            kind = TYPES.get(viewer.audio.suffix.lower()) or mimetypes.guess_type(viewer.audio.name)[0] or "application/octet-stream"
+            kind = (TYPES.get(viewer.audio.suffix.lower()) or mimetypes.guess_type(viewer.audio.name)[0]
+                    or "application/octet-stream")
             self._send(HTTPStatus.OK, data, kind)
         elif path.startswith("/static/"):
             self._static(path[len("/static/"):])
