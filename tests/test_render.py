@@ -368,7 +368,7 @@ def test_blended_layers_of_one_part_show_through():
 
 
 def test_back_faces_culled_only_where_never_seen():
-    from fapplayer.render.gpu import outward_share
+    from fapplayer.render.surfaces import outward_share
 
     outward = ball()
     inward = FacePart("skin", "skin", outward.vertices, outward.faces[:, ::-1], color=outward.color)

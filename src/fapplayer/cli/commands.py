@@ -339,6 +339,83 @@ def visemes(args: argparse.Namespace) -> int:
     return 0
 
 
+def export(args: argparse.Namespace) -> int:
+    """fapplayer export STREAM -o OUT.glb | export --face-only -o OUT.glb."""
+    from ..export import export_animation, export_face
+    from ..export.animation import audio_beside
+    from ..files import check_outputs
+
+    if args.face_only == (args.stream is not None):
+        raise FapplayerError("give a STREAM to export, or --face-only for the rigged face alone (not both)")
+    if args.face_only and (args.audio or args.blender):
+        raise FapplayerError("--audio and --blender need a STREAM (--face-only writes no animation)")
+    if os.path.splitext(args.output)[1].lower() != ".glb":
+        raise FapplayerError(f"bad output {args.output!r}: expected a .glb file (binary glTF 2.0)")
+    copy = audio_beside(args.output, args.audio) if args.audio else None
+    check_outputs({"-o": args.output, "the audio copy": copy if copy is not None and str(copy) != args.audio else None},
+                  {"STREAM": args.stream, "--audio": args.audio, **face_inputs(args.face, args.fdp)})
+    face = face_from_args(args.face, args.fdp)
+    if args.face_only:
+        result = export_face(args.output, face=face)
+    else:
+        result = export_animation(args.stream, args.output, face=face, audio=args.audio, blender=args.blender)
+    for message in result.warnings:
+        print(f"warning: {message}", file=sys.stderr)
+    if not args.quiet:
+        what = f"{result.frames} frames, " if result.frames else "the face at rest, "
+        beside = f"; the audio beside it: {result.audio}" if result.audio is not None else ""
+        print(f"wrote {result.output}: {what}{result.targets} morph targets, {result.bytes / 1e6:.2f} MB{beside}",
+              file=sys.stderr)
+    return 0
+
+
+def view(args: argparse.Namespace) -> int:
+    """fapplayer view [STREAM] [--html OUT.html]: the head in the browser."""
+    import signal
+
+    from ..files import check_outputs
+
+    inputs = {"STREAM": args.stream, "--audio": args.audio, **face_inputs(args.face, args.fdp)}
+    if args.html:
+        from ..web.page import write_page
+
+        check_outputs({"--html": args.html}, inputs)
+        out, warnings = write_page(args.html, args.stream, face=face_from_args(args.face, args.fdp), audio=args.audio)
+        for message in warnings:
+            print(f"warning: {message}", file=sys.stderr)
+        print(f"wrote {out}: open it in a browser (it needs no server)", file=sys.stderr)
+        return 0
+    from ..output.video import audio_duration
+    from ..stream import read_fap
+    from ..web.server import Viewer, ViewServer
+
+    stream = read_fap(args.stream) if args.stream else None
+    if args.audio:
+        audio_duration(args.audio)  # a missing or unreadable sound is an error now, not in the page
+    viewer = Viewer(face=face_from_args(args.face, args.fdp), stream=stream, audio=args.audio)
+    for message in viewer.warnings:
+        print(f"warning: {message}", file=sys.stderr)
+    try:
+        server = ViewServer(viewer, args.port)
+    except OSError as exc:
+        raise FapplayerError(f"cannot listen on 127.0.0.1:{args.port}: {exc.strerror or exc}") from None
+    print(f"fapplayer view: {server.url} (Ctrl-C stops it)", flush=True)
+    if not args.no_browser:
+        import webbrowser
+
+        webbrowser.open(server.url)
+    try:
+        server.serve_forever()
+    except KeyboardInterrupt as exc:  # Ctrl-C is how a viewer ends; other stop signals report as usual
+        if getattr(exc, "signum", signal.SIGINT) != signal.SIGINT:
+            raise
+        print("fapplayer view: stopped", file=sys.stderr)
+        return 0
+    finally:
+        server.server_close()
+    return 0
+
+
 def demo(args: argparse.Namespace) -> int:
     """fapplayer demo --out renders: what `make demo` runs."""
     from ..play.reel import render_demo

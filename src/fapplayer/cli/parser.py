@@ -5,7 +5,7 @@ import argparse
 
 from ..options import BACKEND_NAMES
 from . import commands
-from .args import add_render_arguments
+from .args import add_face_arguments, add_render_arguments
 
 #: Each sub-command and its one-line help, in the order `fapplayer --help` lists them.
 COMMANDS = {
@@ -17,6 +17,8 @@ COMMANDS = {
     "fit": "personalise the generic head to measured feature points, or to photos",
     "say": "speak a text with eSpeak NG: a talking-head video with the speech muxed in",
     "visemes": "phoneme timings (MBROLA .pho, Praat TextGrid) -> a .fap stream",
+    "export": "a .fap stream on a face as glTF 2.0 animation (.glb) for Blender or three.js",
+    "view": "the head in your browser: orbit, a timeline, a stream with its sound, drop files",
     "demo": "render the built-in demonstration (what `make demo` runs)",
 }
 
@@ -120,6 +122,30 @@ def _visemes_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quiet", action="store_true", help="no summary line")
 
 
+def _export_arguments(p: argparse.ArgumentParser) -> None:
+    p.description = ("Write the face, its FAP morph targets, its jaw, neck, head and eye joints and the stream "
+                     "as a glTF animation (docs/gltf.md).")
+    p.add_argument("stream", nargs="?", help="the .fap stream (not with --face-only)")
+    p.add_argument("-o", "--output", required=True, metavar="OUT.glb")
+    p.add_argument("--audio", metavar="WAV", help="the stream's sound: copied beside OUT.glb, named in its extras")
+    add_face_arguments(p)
+    p.add_argument("--blender", action="store_true",
+                   help="morph targets split by sign with weights in 0..1 (Blender clamps negative shape-key weights)")
+    p.add_argument("--face-only", action="store_true", help="the rigged face and its FAP morph basis, no animation")
+    p.add_argument("--quiet", action="store_true", help="no summary line")
+
+
+def _view_arguments(p: argparse.ArgumentParser) -> None:
+    p.description = ("Serve a local page on 127.0.0.1 that plays the face (and STREAM with --audio) in three.js; "
+                     "drop a .fap or a .wav on it. --html writes one file instead.")
+    p.add_argument("stream", nargs="?", help="a .fap stream to play (or drop one on the page)")
+    p.add_argument("--audio", metavar="WAV", help="the stream's sound (the page's clock)")
+    add_face_arguments(p)
+    p.add_argument("--html", metavar="OUT.html", help="write one self-contained page that opens from disk, and exit")
+    p.add_argument("--port", type=int, default=0, help="the port on 127.0.0.1 (default: a free one)")
+    p.add_argument("--no-browser", action="store_true", help="print the page's address without opening a browser")
+
+
 def _demo_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", default="renders", help="folder for demo.mp4 and expressions.png (default renders)")
     p.add_argument("--backend", choices=BACKEND_NAMES, help="offscreen GL (default $FAPPLAYER_BACKEND or egl)")
@@ -130,7 +156,8 @@ def _demo_arguments(p: argparse.ArgumentParser) -> None:
 #: sub-command's options took a fifth of `fapplayer info`'s own time.
 ARGUMENTS = {"info": _info_arguments, "play": _play_arguments, "batch": _batch_arguments, "sheet": _sheet_arguments,
              "compare": _compare_arguments, "fit": _fit_arguments, "say": _say_arguments,
-             "visemes": _visemes_arguments, "demo": _demo_arguments}
+             "visemes": _visemes_arguments, "export": _export_arguments, "view": _view_arguments,
+             "demo": _demo_arguments}
 
 
 def build_parser(command: str | None = None) -> argparse.ArgumentParser:
