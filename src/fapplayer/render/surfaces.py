@@ -4,10 +4,9 @@ imports pyrender) so that the glTF exporter decides the same without a GL contex
 from __future__ import annotations
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 
 from ..face.model import FacePart
+from ..meshgraph import components, triangle_edges
 
 
 def has_transparency(image) -> bool:
@@ -48,12 +47,11 @@ def closed_outward(part: FacePart) -> bool:
     if len(f) == 0:
         return False
     n = len(v)
-    edges = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])
+    edges = triangle_edges(f)
     forward, backward = edges[:, 0] * n + edges[:, 1], edges[:, 1] * n + edges[:, 0]
     if len(np.unique(forward)) != len(forward) or not np.isin(backward, forward).all():
         return False
-    adjacency = coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(n, n))
-    _, piece = connected_components(adjacency, directed=False)
+    piece = components(f, n)
     volume = np.einsum("ij,ij->i", v[f[:, 0]], np.cross(v[f[:, 1]], v[f[:, 2]]))
     return bool((np.bincount(piece[f[:, 0]], volume) > 0)[np.unique(piece[f[:, 0]])].all())
 
