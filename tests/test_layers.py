@@ -186,3 +186,23 @@ def test_the_paths_pickles_and_earlier_scripts_use_still_resolve(path):
     found = getattr(importlib.import_module(module), name)
     if isinstance(found, type) and not issubclass(found, BaseException):
         assert pickle.whichmodule(found, name) in (module, found.__module__)
+
+
+#: Functions allowed past MAX_FUNCTION_LINES, with why (their docstrings say so too).
+LONG_FUNCTIONS = {"fapplayer.dffd.sibson_kernel:sibson_kernel": "a numba kernel compiled to one loop"}
+MAX_FILE_LINES, MAX_FUNCTION_LINES = 500, 120
+
+
+def test_no_source_file_over_500_lines_and_no_function_over_120():
+    """The house stays easy to live in: small modules, functions that fit on a screen."""
+    long_files, long_functions = [], []
+    for module, path in modules.package_modules().items():
+        text = path.read_text(encoding="utf-8")
+        if len(text.splitlines()) > MAX_FILE_LINES:
+            long_files.append(f"{module}: {len(text.splitlines())} lines")
+        for node in ast.walk(ast.parse(text)):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                size = node.end_lineno - node.lineno + 1
+                if size > MAX_FUNCTION_LINES and f"{module}:{node.name}" not in LONG_FUNCTIONS:
+                    long_functions.append(f"{module}:{node.name}: {size} lines")
+    assert long_files == [] and long_functions == []

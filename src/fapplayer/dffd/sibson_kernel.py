@@ -128,6 +128,10 @@ def sibson_kernel(P, S, N, C, R2, cluster, cptr, cmem, E, X, scale, width, faces
     R2: squared circumradius where the quick in-sphere test is safe, 0 where only the determinant
     test is, -1 for flat tetrahedra. cluster, cptr, cmem: each tetrahedron's cospherical cluster
     and the clusters' members (CSR).
+
+    One function of about 190 lines, past the house's 120 on purpose: numba compiles it to one
+    loop whose scratch arrays (marks, the cavity, the stolen volumes) stay in registers and
+    cache across a query's steps; split into calls, each would pass and re-check them per point.
     """
     last = 0
     n = X.shape[0]
