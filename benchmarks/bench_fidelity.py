@@ -24,6 +24,16 @@ The same checks (but the expressions) run on two other people made with ICT's id
 (neutral + sum w_k mode_k, w ~ N(0, 1), seeds 1 and 2): the rules are placed from each face's
 own feature points.
 
+Then, when ../shared is beside the project, the development set (issue 24): each of the 36
+sculpted expressions of ../shared/faces/ict/expressions_dev.npz encoded as a tracker would and
+posed, with ../shared/tools/ict_fidelity.py's encoding and metric (0: the sculpture, 1: no
+motion), now and as measured before issue 24 (commit fcc758c, the same encoding and metric), and
+each expression with the open-axes shares re-chosen without its family (tools/fit_open_axes.py's
+held-out figure). Last, the held-out jawOpen rebuilt from the facts the issue gives (chin 2.82 cm
+down and 2.91 back: FAP 3 and FAP 14 = -1404 as the tracker sends them; lower lip 2.3 3.51 cm
+down: FAP 5 relative to the chin; the sculpted opening 2.2-2.3 2.93 cm, so 2.2 0.66 cm down: FAP
+4): the mouth opening it gives, with and without FAP 4.
+
 Run: .venv/bin/python benchmarks/bench_fidelity.py  (the ICT head and two identities; a minute or two)
 """
 from __future__ import annotations
@@ -41,6 +51,19 @@ from fapplayer.animate import Animator  # noqa: E402
 from fapplayer.heads import default_face  # noqa: E402
 from fapplayer.mpeg4.faps import fap_values  # noqa: E402
 
+SHARED = ROOT.parent / "shared"
+#: ../shared/tools/ict_fidelity.py per expression at fcc758c (before issue 24): mean 0.765.
+BEFORE = {
+    "browOuterUp_L": 0.595, "browOuterUp_R": 0.592, "cheekSquint_L": 0.817, "cheekSquint_R": 0.819,
+    "eyeLookDown_L": 0.523, "eyeLookDown_R": 0.535, "eyeLookIn_L": 0.999, "eyeLookIn_R": 0.999,
+    "eyeLookOut_L": 1.001, "eyeLookOut_R": 1.001, "eyeLookUp_L": 0.514, "eyeLookUp_R": 0.526,
+    "eyeSquint_L": 0.807, "eyeSquint_R": 0.807, "eyeWide_L": 0.546, "eyeWide_R": 0.563, "jawForward": 0.667,
+    "mouthClose": 0.603, "mouthDimple_L": 1.007, "mouthDimple_R": 1.007, "mouthFrown_L": 0.702,
+    "mouthFrown_R": 0.702, "mouthLeft": 0.725, "mouthLowerDown_L": 0.850, "mouthLowerDown_R": 0.850,
+    "mouthPress_L": 0.973, "mouthPress_R": 0.975, "mouthRight": 0.726, "mouthRollLower": 0.841,
+    "mouthRollUpper": 0.896, "mouthShrugLower": 0.986, "mouthShrugUpper": 0.535, "mouthStretch_L": 0.766,
+    "mouthStretch_R": 0.766, "mouthUpperUp_L": 0.667, "mouthUpperUp_R": 0.671,
+}
 IDENTITY_SEEDS = (1, 2)  # other people, from ICT's identity modes: the rules must hold on them too
 CHIN_DROP = 2.5  # cm, about what a sculpted jaw-open of 2.93 cm at the lips asks of the chin
 
@@ -162,6 +185,42 @@ def person(face, seed: int):
     return face.deformed(vertices, name=f"ICT identity seed {seed}")
 
 
+def development_set() -> None:
+    import importlib.util
+    import json
+
+    from fapplayer.animate.openaxes import load_constants
+
+    spec = importlib.util.spec_from_file_location("fit_open_axes", ROOT / "tools" / "fit_open_axes.py")
+    tool = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(tool)
+    bench = tool.Bench(SHARED)
+    now = bench.scores(load_constants())
+    doc = json.loads((ROOT / "src" / "fapplayer" / "animate" / "data" / "open_axes.json").read_text())
+    held = doc["figures"]["family_held_out"]
+    print("development set (../shared/tools/ict_fidelity.py's metric):")
+    print(f"  {'expression':18s} before  now   family held out")
+    for name in bench.names:
+        print(f"  {name:18s} {BEFORE.get(name, float('nan')):.3f}  {now[name]:.3f}  {held.get(name, float('nan')):.3f}")
+    print(f"  mean               0.765  {np.mean(list(now.values())):.3f}  "
+          f"{np.mean(list(held.values())):.3f}; above 0.90 now: "
+          f"{', '.join(n for n in bench.names if now[n] > 0.90) or 'none'}")
+
+
+def jaw_open_facts(anim: Animator) -> None:
+    face = anim.face
+    mns = face.fapu.MNS
+    fp = face.positions()
+    gap = fp["2.2"][1] - fp["2.3"][1]
+    v = values(f3=2.82 / mns, f14=-2.91 / mns, f5=-(3.51 - 2.82) / mns)
+    for label, faps in (("3, 14, 5", v), ("3, 14, 5 and 4", v + values(f4=(3.51 - (2.93 - gap)) / mns))):
+        pose = anim.pose(faps)
+        chin = pose.feature_point("2.1") - fp["2.1"]
+        opening = pose.feature_point("2.2")[1] - pose.feature_point("2.3")[1]
+        print(f"  jawOpen from the issue's facts (FAPs {label}): chin moved {chin[1]:+.2f} cm in y, {chin[2]:+.2f} cm "
+              f"in z; mouth opening 2.2-2.3 {opening:.2f} cm (sculpted 2.93, goal 2.6-3.3)")
+
+
 def main() -> int:
     face = default_face()
     for k, f in enumerate([face] + [person(face, seed) for seed in IDENTITY_SEEDS]):
@@ -174,6 +233,11 @@ def main() -> int:
         head_turn(anim)
         if k == 0:
             expressions(anim)
+            jaw_open_facts(anim)
+    if (SHARED / "faces" / "ict" / "expressions_dev.npz").exists():
+        development_set()
+    else:
+        print(f"{SHARED} is absent: the development set is not measured")
     return 0
 
 

@@ -72,21 +72,26 @@ def test_open_jaw_moves_the_chin_along_minus_y_by_value_times_mns(anim):
 
 
 def test_the_mandible_is_rigid_under_open_jaw(anim):
-    """Bone side: lower teeth and gum, tongue, and the skin that rides fully keep their distances."""
+    """Bone side: lower teeth and gum and the tongue keep their distances. (The skin on the jaw
+    is not bone: its points the jaw carries get the chin's drop plus their own FAPs, exact.py.)"""
     pose = anim.pose(values(f3=900))
-    before = [p.vertices for p in anim.face.parts_with_role("lower_teeth") + anim.face.parts_with_role("tongue")]
-    after = [pose.parts[p.name] for p in anim.face.parts_with_role("lower_teeth") + anim.face.parts_with_role("tongue")]
-    full = np.flatnonzero(anim.jaw_share == 1.0)
-    assert len(full) > 50
-    before.append(anim.rig.rest[full])
-    after.append(skin(anim, pose)[full])
-    a, b = np.concatenate(before), np.concatenate(after)
+    parts = anim.face.parts_with_role("lower_teeth") + anim.face.parts_with_role("tongue")
+    a = np.concatenate([p.vertices for p in parts])
+    b = np.concatenate([pose.parts[p.name] for p in parts])
     pick = np.random.default_rng(0).choice(len(a), size=min(400, len(a)), replace=False)
     da = np.linalg.norm(a[pick, None] - a[None, pick], axis=2)
     db = np.linalg.norm(b[pick, None] - b[None, pick], axis=2)
     np.testing.assert_allclose(db, da, atol=1e-9)
     # and it did move: the chin by 900 MNS
     assert np.abs(b - a).max() > 800 * anim.face.fapu.MNS
+    # The skin that rides fully turns with it but for what the lip and chin points' own axes
+    # take back: within a fifth of the drop of the rigid turn.
+    full = np.flatnonzero(anim.jaw_share == 1.0)
+    assert len(full) > 50
+    r, t = anim.jaw_transform(values(f3=900))
+    rigid = anim.rig.rest[full] @ r.T + t
+    off = np.linalg.norm(skin(anim, pose)[full] - rigid, axis=1)
+    assert np.median(off) < 0.2 * 900 * anim.face.fapu.MNS
 
 
 def test_upper_lip_moves_under_5_percent_of_the_lower_lip_under_open_jaw(anim):
@@ -291,3 +296,19 @@ def test_a_face_without_a_hinge_falls_back_to_a_translating_jaw_with_one_warning
     for part in face.parts_with_role("lower_teeth"):
         np.testing.assert_allclose(pose.parts[part.name] - part.vertices,
                                    np.broadcast_to([0.0, -drop, 0.0], part.vertices.shape), atol=1e-9)
+
+
+def test_inner_brows_drawn_together_never_meet_and_fold_the_skin_between(anim):
+    from fapplayer.animate.brows import BROW_MIN_GAP
+
+    fp = anim.face.positions()
+    gap0 = fp["4.1"][0] - fp["4.2"][0]
+    for squeeze in (100.0, 400.0, 2000.0):
+        pose = anim.pose(values(f37=squeeze, f38=squeeze, f31=-150, f32=-150))
+        gap = pose.feature_point("4.1")[0] - pose.feature_point("4.2")[0]
+        assert BROW_MIN_GAP * gap0 - 1e-9 <= gap < gap0, squeeze
+    # Two furrows between them: skin there goes back into the face.
+    s = skin(anim, anim.pose(values(f37=400.0, f38=400.0)))
+    between = anim.brows.furrow_idx
+    assert len(between) > 5
+    assert (s[between, 2] - anim.rig.rest[between, 2]).min() < -0.05 * gap0

@@ -65,9 +65,11 @@ def translation_faps(anim: Animator) -> list[int]:
     return [k for k in anim.animatable_faps if FAPS[k - 1].kind == "translation"]
 
 
-#: FAPs whose point anatomy moves in depth too: the jaw turns, lids slide round the eyeball,
-#: corners slide along the skin.
-DEPTH_FAPS = {3, 19, 20, 21, 22, 6, 7, 12, 13, 53, 54, 59, 60}
+#: Points whose FAPs anatomy moves off their axis too (openaxes.py, bounded by 1.5x the step):
+#: the jaw turns (the chin swings back), corners slide round the teeth, lids slide round the
+#: eyeball, brows slide on the forehead and spread, a rising cheekbone bunches forward.
+OFF_AXIS_POINTS = {"2.1", "2.4", "2.5", "8.3", "8.4", "3.1", "3.2", "3.3", "3.4", "4.1", "4.2", "4.3", "4.4",
+                   "4.5", "4.6", "5.3", "5.4"}
 
 
 #: Inner-lip FAPs whose positive values close lips that touch at neutral: tested opening.
@@ -79,7 +81,8 @@ def test_every_translation_fap_puts_its_point_exactly_at_value_times_fapu(anim):
     assert len(faps) >= 40
     for k in faps:
         f = FAPS[k - 1]
-        value = -200.0 if k in CLOSING_LIP_FAPS else 200.0
+        # A squeeze of 200 would draw an inner brow past half its room (brows.py stops it).
+        value = -200.0 if k in CLOSING_LIP_FAPS else 50.0 if k in (37, 38) else 200.0
         pose = anim.pose(one(k, value))
         direction = np.asarray(f.direction, float)
         step = value * anim.face.fapu.unit(f.fapu)  # signed
@@ -87,9 +90,8 @@ def test_every_translation_fap_puts_its_point_exactly_at_value_times_fapu(anim):
         assert d @ direction == pytest.approx(step, rel=1e-9), (k, f.name, d)
         step = abs(step)
         off = d - (d @ direction) * direction
-        if k in DEPTH_FAPS:
-            assert abs(off[0]) + abs(off[1]) <= 1e-9 * step, (k, f.name, d)  # depth only
-            assert abs(off[2]) < 2.0 * step, (k, f.name, d)
+        if f.feature_point in OFF_AXIS_POINTS:
+            assert np.linalg.norm(off) < 1.5 * step, (k, f.name, d)
         else:
             assert np.linalg.norm(off) <= 1e-9 * step, (k, f.name, d)
 

@@ -18,7 +18,8 @@ Rules (each falls back to the plain DFFD with one warning where a face lacks wha
   width, so the opening tapers to the corners), the jaw region within 0.6 of it (the chin: the
   skin under the corners is left to the fade, or the corners would crease), the skin
   along the mandible's lower border (0.1 MW0 below the jaw line, the plane through 2.1, 2.13,
-  2.14, to 0.25 MW0 above it, in front of the jaw's angles) and the mouth's floor behind the
+  2.14, to 0.25 MW0 above it, in front of 0.7 of the way from the jaw's angles to the chin:
+  over the angles the skin lies on the masseter) and the mouth's floor behind the
   lower teeth (cavity vertices below the bite, between the corners); and w = 0 on the upper
   lip, above the plane through the hinge axis and the mouth corners by more than 1 MNS0 (the
   cheeks), deeper than 0.6 MW0 below the jaw line (the neck), behind the condyles by more than
@@ -26,7 +27,8 @@ Rules (each falls back to the plain DFFD with one warning where a face lacks wha
   along the mesh's own slit and the fade follows the surface, not straight-line distance.
   Vertices whose mirror image is a vertex take the mean of both (a mesh's diagonals need not
   be mirror-symmetric). The jaw is a pure hinge (no forward glide of the condyles, which real
-  jaws add only beyond about 2 cm of opening).
+  jaws add only beyond about 2 cm of opening) unless a stream sends thrust_jaw: then the
+  condyles glide so that 2.1 lands exactly where the FAPs put it (jaw.Jaw.motion).
 - **Skull.** Vertices that move with the skull (the face's "skull" region: the ICT head's
   `idx_to_rigid_verts`; else temples, beside the eyes beyond their outer corners by 0.1 ES0,
   above the corners and in front of the ears, and the nose bridge between the inner corners,
@@ -64,6 +66,7 @@ LIP_CORE = 0.4  # share of the half mouth width in which the lower lip rides ful
 CHEEK_BAND = 1.0  # MNS0 above the hinge-corner plane where the jaw's pull has ended
 CHIN_CORE = 0.6  # share of the half mouth width in which the jaw region (the chin) rides fully
 JAW_LINE_BAND = (0.1, 0.25)  # MW0 below and above the jaw line that ride fully
+JAW_LINE_REACH = 0.7  # share of the way from the jaw's angles to the chin (in depth) behind which it no longer does
 NECK_DEPTH = 0.6  # MW0 below the jaw line where the jaw's pull has ended
 BEHIND = 0.1  # MW0 behind the condyles where the jaw's pull has ended
 NECK_BASE = 0.1  # share of the neck's height, from its base, that a head turn leaves in place
@@ -201,8 +204,11 @@ def jaw_weights(face: FaceModel, rest: np.ndarray, graph, weld: np.ndarray, regi
         height = (rest - jaw_line[0]) @ normal
         zero |= height < -NECK_DEPTH * mw0
         # The mandible's lower border: skin along it rides, back to the jaw's angles.
-        one |= (height > -JAW_LINE_BAND[0] * mw0) & (height < JAW_LINE_BAND[1] * mw0) & (
-            rest[:, 2] > min(jaw_line[1][2], jaw_line[2][2])) & ~cavity
+        # Only its front part, though: over the angles the skin lies on the masseter, not the
+        # bone (the sculpted jawForward moves the angles' skin 0.29 cm with the chin's 1.09).
+        angle_z = min(jaw_line[1][2], jaw_line[2][2])
+        front = rest[:, 2] > angle_z + JAW_LINE_REACH * (jaw_line[0][2] - angle_z)
+        one |= (height > -JAW_LINE_BAND[0] * mw0) & (height < JAW_LINE_BAND[1] * mw0) & front & ~cavity
     else:
         zero |= rest[:, 1] < fp["2.1"][1] - NECK_DEPTH * mw0
     zero |= rel[:, 2] < -BEHIND * mw0

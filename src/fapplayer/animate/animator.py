@@ -1,9 +1,10 @@
 """Animator: one frame of FAP values -> the vertices of every part of a face.
 
 A thin composition of named parts, each built once per face with a per-frame method, run in the
-order the package docstring gives: lids (stop), jaw (motion), lips (push, stop), the DFFD, jaw
-(skin), eyeballs, lids (slide, keep on the eyes), head (rigid parts), jaw (teeth), lashes,
-tongue, head (turn).
+order the package docstring gives: lids (stop), jaw (motion), the controls (FAPs, soft chin,
+lips' push, the open axes' anatomy), their sent axes exact with the lips' and brows' stops
+(exact.py), the DFFD, jaw (skin), brows (furrows), eyeballs, lids (slide, keep on the eyes), head (rigid parts), jaw (teeth), lashes, tongue, head
+(turn).
 """
 from __future__ import annotations
 
@@ -15,14 +16,17 @@ from ..errors import MissingFeaturePointsError
 from ..face import FaceModel
 from ..mpeg4 import FAPS
 from .anatomy import jaw_hinge
+from .brows import Brows
+from .exact import ExactAxes, sent_faps
 from .eyes import Eyeballs, eyeballs
-from .fap_numbers import EXPRESSION, HEAD_PITCH, HEAD_ROLL, HEAD_YAW, OPEN_JAW, VISEME
+from .fap_numbers import EXPRESSION, HEAD_PITCH, HEAD_ROLL, HEAD_YAW, VISEME
 from .head import Head, head_pivot
 from .highlevel import highlevel_values
 from .jaw import Jaw
 from .lashes import Lashes
 from .lids import Lids
-from .lips import Lips, lip_depth
+from .lips import Lips
+from .openaxes import OpenAxes
 from .lowlevel import N_FAPS, PointMotion, describe_fill, fill_plan, unit_vectors
 from .rig import build_rig
 from .tongue import Tongue
@@ -96,7 +100,7 @@ class Animator:
         if self.hinge is None:
             self._warn(f"face {face.name!r} has {why}: the jaw translates instead of turning about its hinge")
         self.motion = PointMotion(self.rig.control_ids, face.fapu, self.rig.control_of, self.rig.gains,
-                                  jaw_in_dffd=self.hinge is None, depth=lip_depth(face, self.rig.rest, units))
+                                  jaw_in_dffd=self.hinge is None)
         self._layout(face)
 
         self.point_vertices = {
@@ -117,7 +121,10 @@ class Animator:
         self.jaw = Jaw(face, self.rig, self.hinge, self.motion, units, parts)
         #: The jaw's share of each deformed vertex (None without a hinge).
         self.jaw_share = self.jaw.share
-        self.lips = Lips(face, self.rig, units, self.jaw.share_at, turning_jaw=self.hinge is not None)
+        self.lips = Lips(face, self.rig, units)
+        self.exact = ExactAxes(self.rig, self.jaw, self.jaw.share, face.fapu)
+        self.open_axes = OpenAxes(face, self.rig, self.eyes)
+        self.brows = Brows(face, self.rig)
         #: The head's pivot: feature point 7.1, or the estimated top of the spine.
         self.pivot = head_pivot(face, self._warn)
         self.head = Head(face, self.rig.rest, self.pivot, parts)
@@ -144,6 +151,7 @@ class Animator:
             start += size
         self._parts = {n: views[n] for n in face.parts}  # the face's own part order
         self._dq = np.zeros((len(self.rig.controls), 3))
+        self._own = np.zeros((len(self.rig.controls), 3))
         self._values = np.zeros(N_FAPS)
 
     def clear_warnings(self) -> None:
@@ -164,51 +172,71 @@ class Animator:
         i = self._free_controls.get(fp_id)
         return None if i is None else self.rig.controls[i] + dq[i]
 
-    def jaw_transform(self, values, *, angle: bool = False):
+    def jaw_transform(self, values, *, angle: bool = False, sent=None):
         """(R, t): the mandible's motion for FAP values (68,), x -> R x + t (with `angle`, also
         the opening angle in radians and the translation that comes on top of the turn).
         open_jaw turns it about the hinge so that 2.1 drops by value x MNS (a value below 0, which
         the standard does not allow, would drive the lower teeth into the upper ones: the jaw
-        stays shut); thrust and shift translate it. A face without a hinge only translates."""
-        m = self.jaw.motion(np.asarray(values, float))
+        stays shut); thrust and shift translate it, and when sent (`sent`, 68 bools; without
+        it the FAPs whose value is not 0) put 2.1 exactly at their value (jaw.Jaw.motion). A
+        face without a hinge only translates."""
+        v = np.asarray(values, float)
+        m = self.jaw.motion(v, sent_faps(v, sent))
         return (m.rotation, m.translation, m.angle, m.shift) if angle else (m.rotation, m.translation)
 
     # ---------------------------------------------------------------- frames
     def pose(self, values, highlevel: Mapping[str, int] | None = None, *, sent=None) -> Pose:
         """The face for one frame of FAP values (68,), with FAP 1/2 fields if given.
 
-        `sent` (68 bools: was FAP k transmitted at all) enables the fill options; without it the
+        `sent` (68 bools: was FAP k transmitted) says which FAPs the frame defines (exact.py)
+        and enables the fill options; without it the FAPs whose value is not 0 are sent and the
         values are used as they are.
         """
         v = self._values
         np.copyto(v, np.asarray(values, float).reshape(N_FAPS))
+        s = sent_faps(v, sent)
         if sent is not None:
             for target, source, rule in fill_plan(sent, symmetric_fill=self.symmetric_fill,
                                                   lip_coupling=self.lip_coupling):
                 v[target - 1] = v[source - 1]
+                s[target - 1] = s[source - 1]
                 self._warn(describe_fill(target, source, rule))
         if highlevel is not None:
-            v += highlevel_values(highlevel, self.warnings)
-        return self._pose(v)
+            profile = highlevel_values(highlevel, self.warnings)
+            v += profile
+            s |= profile != 0
+        return self._pose(v, s)
 
     def frames(self, stream, only: Sequence[int] | np.ndarray | None = None) -> Iterator[Pose]:
         """One Pose per stream frame: held values, fill options, FAP 1/2 profiles added.
 
-        `only` (increasing frame indices) poses just those frames, for callers that show a few:
-        the held values are those of the whole stream all the same.
+        A FAP is sent in a frame from the first frame that transmits it on (its value is held
+        after that). `only` (increasing frame indices) poses just those frames, for callers that
+        show a few: the held values are those of the whole stream all the same.
         """
         values = stream.held_values().astype(float, copy=True)
+        sent = np.logical_or.accumulate(stream.mask, axis=0) if len(stream.mask) else stream.mask.copy()
         for target, source, rule in fill_plan(stream.mask.any(axis=0), symmetric_fill=self.symmetric_fill,
                                               lip_coupling=self.lip_coupling):
             values[:, target - 1] = values[:, source - 1]
+            sent[:, target - 1] = sent[:, source - 1]
             self._warn(describe_fill(target, source, rule))
         if stream.mask[:, :2].any():
-            values += highlevel_values(stream.held_highlevel(), self.warnings)
+            profile = highlevel_values(stream.held_highlevel(), self.warnings)
+            values += profile
+            sent |= profile != 0
         times = stream.frame_times()
         for f in range(len(values)) if only is None else np.asarray(only, dtype=np.int64):
-            yield self._pose(values[f], float(times[f]), int(stream.frame_numbers[f]))
+            yield self._pose(values[f], sent[f], float(times[f]), int(stream.frame_numbers[f]))
 
-    def _pose(self, v: np.ndarray, time: float | None = None, frame_number: int | None = None) -> Pose:
+    def _stops(self, final: np.ndarray, jaw, dq: np.ndarray, exact: np.ndarray) -> None:
+        """Where tissue stops what the FAPs ask: the lips, the inner brows (on the controls' final
+        positions, exact.ExactAxes.resolve)."""
+        self.lips.stop(final, jaw, dq, exact)
+        self.brows.stop(final)
+
+    def _pose(self, v: np.ndarray, sent: np.ndarray, time: float | None = None,
+              frame_number: int | None = None) -> Pose:
         if np.any(v[self._unsupported]):
             for k in np.flatnonzero(self._unsupported & (v != 0)) + 1:
                 f = FAPS[k - 1]
@@ -216,12 +244,16 @@ class Animator:
                            f"(no feature point {f.feature_point} or no such part); ignored")
         buffer = self._buffer
         self.lids.stop(v)
-        jaw = self.jaw.motion(v)
+        jaw = self.jaw.motion(v, sent)
         dq = self.motion.displacements(v, out=self._dq)
+        own = self._own
+        np.copyto(own, dq)
+        self.open_axes.add(v, dq)
         self.lips.push(v, dq)
-        self.lips.stop(dq, jaw, v[OPEN_JAW - 1])
+        self.exact.resolve(dq, own, v, sent, jaw, self._stops)
         self.rig.deformer.deform(dq, out=buffer[: self._n_deformed])
         self.jaw.turn_skin(buffer, jaw, v)
+        self.brows.furrow(buffer)
         centres = self.eyeballs.move(v)
         self.lids.slide(buffer)
         self.lids.keep_on_eyes(buffer, centres)

@@ -157,3 +157,40 @@ def follower_controls(face: FaceModel, slices: dict[str, slice], own: dict[str, 
                 i = slices[part].start + int(vertex)
                 out[f"{fid}{MARGIN_MARK}{i}"] = (i, 1.0)
     return out
+
+
+#: How far behind an inner-lip point (MNS0) the mouth's lining follows it as one piece.
+LINING_DEPTH = 0.25
+#: The inner-lip points whose lining follows them.
+LINED_POINTS = ("2.2", "2.3", "2.6", "2.7", "2.8", "2.9")
+
+
+def lining_controls(face: FaceModel, slices: dict[str, slice], rest: np.ndarray, own: dict[str, int],
+                    weld: np.ndarray) -> dict[str, tuple[int, float]]:
+    """The mouth's lining just behind each inner-lip point follows it: {"2.3~i": (i, 1.0)}.
+
+    A lip is a body: when its edge moves (FAP 5 lowers 2.3 by 0.4 cm in the fear profile) the
+    lining behind it must go along, or the edge turns over the lining and the lip rolls out,
+    showing its inner side. The lining vertex is the mouth-cavity vertex (a part whose region
+    "mouth_cavity" is set) nearest the point moved LINING_DEPTH MNS0 back, if it lies within that
+    depth of it; points the FDP already gives followers (Song's cavity) are left to them."""
+    cavity = np.zeros(len(rest), bool)
+    for n, sl in slices.items():
+        idx = face.parts[n].regions.get("mouth_cavity")
+        if idx is not None and len(idx):
+            cavity[sl.start + np.asarray(idx, int)] = True
+    if not cavity.any():
+        return {}
+    candidates = np.flatnonzero(cavity)
+    depth = LINING_DEPTH * face.fapu.MNS * 1024.0
+    out = {}
+    for fid in LINED_POINTS:
+        f = face.feature_points.get(fid)
+        if fid not in own or f is None or f.followers:
+            continue
+        p = rest[own[fid]]
+        target = p - np.array([0.0, 0.0, depth])
+        k = candidates[int(np.argmin(np.linalg.norm(rest[candidates] - target, axis=1)))]
+        if np.linalg.norm(rest[k] - target) <= depth and weld[k] != weld[own[fid]]:
+            out[f"{fid}{MARGIN_MARK}{int(k)}"] = (int(k), 1.0)
+    return out

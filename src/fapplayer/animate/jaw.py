@@ -58,7 +58,6 @@ class Jaw:
         self.hinge = hinge
         self._motion = motion
         self._units = units
-        self._rig = rig
         #: The jaw's share of each deformed vertex (None without a hinge: the skin follows the DFFD).
         self.share: np.ndarray | None = None
         self.skin: SkinShare | None = None
@@ -78,11 +77,15 @@ class Jaw:
         self.share = w
         self.skin = SkinShare(idx, w[idx])
 
-    def motion(self, v: np.ndarray) -> JawMotion:
-        """The mandible's motion for FAP values (68,).
+    def motion(self, v: np.ndarray, sent: np.ndarray | None = None) -> JawMotion:
+        """The mandible's motion for FAP values (68,), `sent` (68 bools) saying which were sent.
 
-        A value of open_jaw below 0, which the standard does not allow, would drive the lower
-        teeth into the upper ones: the jaw stays shut."""
+        open_jaw turns the mandible about the hinge by the angle that lowers 2.1 by value x MNS
+        (a value below 0 leaves the teeth shut: the chin's soft tissue rises instead, see
+        ExactAxes.soft_chin). A sent thrust_jaw puts
+        2.1 exactly at its value along z: the condyles glide by what the turn's own swing lacks;
+        one not sent (or `sent` None: the values as they are) translates the jaw by its value on
+        top of the natural swing. shift_jaw translates it sideways."""
         if self.hinge is None:
             t = self._motion.jaw(v)
             return JawMotion(np.eye(3), t, 0.0, t)
@@ -90,15 +93,15 @@ class Jaw:
         theta = self.hinge.opening_angle(float(opening) * self.face.fapu.MNS) if opening > 0 else 0.0
         shift = self._units[THRUST_JAW - 1] * v[THRUST_JAW - 1] + self._units[SHIFT_JAW - 1] * v[SHIFT_JAW - 1]
         r = rotation(self.hinge.axis, theta) if theta else np.eye(3)
+        if theta and sent is not None and sent[THRUST_JAW - 1]:
+            # The turn alone swings 2.1 back (and its y is already exact): the glide in depth
+            # makes up the difference to where thrust_jaw puts it.
+            chin = self.hinge.chin - self.hinge.pivot
+            swing = (r @ chin - chin)[2]
+            shift = shift.copy()
+            shift[2] -= swing
         t = shift + self.hinge.pivot - r @ self.hinge.pivot
         return JawMotion(r, t, theta, shift)
-
-    def share_at(self, fid: str) -> float:
-        """The jaw's share at feature point `fid` (1 where the skin has no shares: no hinge)."""
-        f = self.face.feature_points.get(fid)
-        if self.skin is None or f is None or f.part not in self._rig.slices:
-            return 1.0
-        return float(self.share[self._rig.slices[f.part].start + int(f.vertex)])
 
     def turn_skin(self, buffer: np.ndarray, jaw: JawMotion, v: np.ndarray) -> None:
         """The skin takes its share of the jaw's motion (a rotational blend), in place."""

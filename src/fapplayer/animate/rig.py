@@ -28,8 +28,8 @@ from ..face import FaceModel
 from ..geometry import smoothstep
 from ..meshgraph import weld_ids
 from .anatomy import skull_factors
-from .controls import (MARGIN_MARK, clear_of, follower_controls, lid_margin_controls, lid_margins, mirror_points,
-                       mirror_sample, nearest_index)
+from .controls import (MARGIN_MARK, clear_of, follower_controls, lid_margin_controls, lid_margins, lining_controls,
+                       mirror_points, mirror_sample, nearest_index)
 from .lowlevel import NOT_SKIN
 from .regions import (CHEEKS, CORNERS, EARS, JAW, L_BROW, L_LOWER_LID, L_UPPER_LID, LEFT_EYE, LOWER_LIP, NOSE,
                       R_BROW, R_LOWER_LID, R_UPPER_LID, REGIONS, RIGHT_EYE, UPPER_LIP, derive_regions)
@@ -199,6 +199,7 @@ def build_rig(face: FaceModel, eyes: dict[str, tuple[np.ndarray, float]], cache:
     margins, rig_warnings = lid_margins(face, names, slices, rest, regions, welded)
     extra = lid_margin_controls(face, rest, regions, margins, fp, control_vertex, rig_warnings)
     extra.update(follower_controls(face, slices, control_vertex))
+    extra.update(lining_controls(face, slices, rest, control_vertex, weld_ids(rest)))
     for lid_id, (i, gain) in extra.items():
         control_ids.append(lid_id)
         control_vertex[lid_id] = i

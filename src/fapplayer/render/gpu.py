@@ -68,7 +68,8 @@ DRAWINGS = 2
 class StreamedPrimitive(pyrender.Primitive):
     """A triangle primitive whose interleaved vertex buffer is re-sent, a run of rows at a time (`send`)."""
 
-    def __init__(self, interleaved: np.ndarray, has_uv: bool, **kwargs):
+    def __init__(self, interleaved: np.ndarray, has_uv: bool, *, blended: bool = False, **kwargs):
+        self.blended = blended
         super().__init__(
             positions=interleaved[:, 0:3],
             texcoord_0=interleaved[:, 3:5] if has_uv else None,
@@ -78,6 +79,16 @@ class StreamedPrimitive(pyrender.Primitive):
         self.row_bytes = interleaved.shape[1] * interleaved.itemsize
         self._pending = {0: interleaved}  # first row -> rows to send before the next draw
         self.upload_seconds = 0.0  # time spent in glBufferSubData, for the benchmark's split
+
+    @property
+    def is_transparent(self) -> bool:
+        """Whether pyrender must draw this after the opaque primitives: a blended one always.
+
+        pyrender2 0.2.2's Texture never finds its own transparency (its source setter caches
+        False), so a blended, textured primitive passed for opaque and was drawn among the opaque
+        ones by distance: eyelashes drawn before the skin behind them kept their clear texels'
+        depth, and the background showed through them (the eye opening in profile)."""
+        return self.blended or super().is_transparent
 
     def send(self, first_row: int, rows: np.ndarray) -> None:
         """Send `rows` (same layout, never written afterwards) from row `first_row` on, before the next draw."""
@@ -156,10 +167,32 @@ class DrawKey:
     culled: bool
 
 
-def draw_key(part: FacePart, textured: bool, alpha: float) -> DrawKey:
-    """The key of a part drawn with (`textured`) or without its texture, at colour alpha `alpha`."""
+def draw_key(part: FacePart, textured: bool, alpha: float, inside_seen: bool = False) -> DrawKey:
+    """The key of a part drawn with (`textured`) or without its texture, at colour alpha `alpha`;
+    `inside_seen`: its inside can be seen (through an open mouth), so its back faces are drawn."""
     blend = bool(textured and has_transparency(part.texture)) or alpha < 1.0
-    return DrawKey(id(part.texture) if textured else None, blend, single_sided(part, blend))
+    return DrawKey(id(part.texture) if textured else None, blend, single_sided(part, blend) and not inside_seen)
+
+
+def mouth_unlined(face) -> bool:
+    """Whether nothing lines the face's mouth (a face with lip feature points): no part with a
+    "mouth_cavity" region is stitched
+    to the skin (shares a vertex position with another skin part, as ICT's mouth socket does at
+    the lips). Then an open mouth shows the inside of the skin, whose back faces must be drawn,
+    or the background shows through the head (the Song head, whose throat hangs behind an open
+    mouth: at three-quarter with the jaw open, in profile between parted lips)."""
+    def rows(part) -> np.ndarray:  # each vertex's position as one comparable item
+        v = np.ascontiguousarray(part.vertices, dtype=np.float64)
+        return v.view(np.dtype((np.void, 24))).ravel()
+
+    if not any(p in face.feature_points for p in ("2.2", "2.3", "8.1", "8.2")):
+        return False  # no mouth
+    skin = [p for p in face.parts.values() if p.role == "skin"]
+    for cavity in (p for p in face.parts.values() if "mouth_cavity" in p.regions):
+        lining = rows(cavity)
+        if any(q is not cavity and np.isin(rows(q), lining).any() for q in skin):
+            return False
+    return True
 
 
 def draw_batches(keys: dict[str, DrawKey]) -> list[list[str]]:
@@ -195,7 +228,8 @@ class GpuBatch:
             positions = np.concatenate([p.vertices[s.vertex_index] for p, s in zip(parts, shadings)])
             faces = far_to_near(faces, positions, shadings[0].lighting.camera_position)
         neutral = np.concatenate([shading.neutral for shading in shadings])
-        self.primitive = StreamedPrimitive(neutral, key.texture is not None, indices=faces.astype(np.uint32),
+        self.primitive = StreamedPrimitive(neutral, key.texture is not None, blended=key.blend,
+                                           indices=faces.astype(np.uint32),
                                            material=part_material(texture, key.blend, key.culled))
         self.mesh = pyrender.Mesh([self.primitive], name="+".join(self.names))
 

@@ -399,8 +399,12 @@ def lip_regions(face: FaceModel, sk: _Skin, up_chain, lo_chain, numbers, local) 
     width = x83 + 0.1 - 0.25 * np.abs(v[:, 1] - y83)
     zone = (np.abs(v[:, 0]) <= width) & (v[:, 1] < top) & (v[:, 1] >= bottom) & (v[:, 2] > z_front)
     d_up, d_lo = geodesic(sk.graph, up_chain, 10.0), geodesic(sk.graph, lo_chain, 10.0)
-    out = {"upper_lip": np.flatnonzero(zone & (d_up <= d_lo) & np.isfinite(d_up)),
-           "lower_lip": np.flatnonzero(zone & (d_lo < d_up))}
+    # Below a corner the skin is as near (along the mesh) to the upper chain's end as to the
+    # lower's: there, under the corners' level, it is lower lip (else 22 vertices under the
+    # corners took the upper lip's place and stayed when the jaw opened, folding the cheek).
+    upper = (d_up <= d_lo) & np.isfinite(d_up) & (v[:, 1] >= y83 - 0.3)
+    out = {"upper_lip": np.flatnonzero(zone & upper),
+           "lower_lip": np.flatnonzero(zone & ~upper & np.isfinite(d_lo))}
     half = 0.65 * (fp["2.13"][0] - fp["2.14"][0])
     gonion_z = min(fp["2.13"][2], fp["2.14"][2])
     # Below the mouth corners' level everything in front of the jaw's angles rides on the jaw

@@ -1,0 +1,146 @@
+"""The standard's axes, exact: a sent FAP defines its feature point's displacement along its own
+axis, alone or combined, and anatomy decides only what no sent FAP defines.
+
+"Sent" is the stream's mask (a FAP transmitted in this frame or held from an earlier one, or
+filled from its partner by the fill options, or given by a FAP 1/FAP 2 profile); a caller that
+gives no mask sends the FAPs whose value is not 0 (`sent_faps`).
+
+Per frame, after the controls' displacements are known (the FAPs, the anatomy of the open axes,
+the lips' push) and the jaw's motion: each control is taken to where it will end after the jaw
+turns the skin by its share (a control on the chin turns fully, one on the cheek in part, one on
+the upper lip not at all), its sent axes are set exactly, the lips' stops act there, and the
+control's displacement before the turn is solved back from it. So the chin lands where 3, 14 and
+15 put it, and a point the jaw carries gets on its own axes just the chin's displacement plus its
+own FAPs (the lower-lip and chin FAPs are relative to the jaw), never the extra drop the jaw's
+lever would give a lip ahead of the chin; a corner sent up stays up however far the jaw opens.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..mpeg4 import FAPS, N_FAPS
+from .fap_numbers import JAW_FAPS, OPEN_JAW
+from .jaw import Jaw, JawMotion
+from .lowlevel import JAW_CARRIED
+from .rig import Rig
+
+
+def sent_faps(values: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
+    """(68,) bool: the mask where given, else the FAPs whose value is not 0."""
+    if mask is None:
+        return np.asarray(values) != 0
+    return np.asarray(mask, bool).reshape(N_FAPS).copy()
+
+
+def _axis(direction) -> int:
+    return int(np.argmax(np.abs(direction)))
+
+
+class ExactAxes:
+    """Which axes of which first-level control the sent FAPs define, set up once per face."""
+
+    def __init__(self, rig: Rig, jaw: Jaw, shares: np.ndarray | None, fapu):
+        n = len(rig.controls)
+        self.rest = rig.controls
+        # axis_faps[c, a, k]: FAP k+1 defines axis a of control c when sent (its own FAP, or for
+        # a point the jaw carries the jaw's FAP on an axis the point has a FAP of its own on).
+        axis_faps = np.zeros((n, 3, N_FAPS), bool)
+        carried = np.zeros(n, bool)
+        jaw_axis = {_axis(FAPS[k - 1].direction): k for k in JAW_FAPS}
+        for j, cid in enumerate(rig.control_ids):
+            c, root = int(rig.control_of[j]), cid.split("~")[0]
+            own = [f for f in FAPS if f.kind == "translation" and f.feature_point == root]
+            for f in own:
+                axis_faps[c, _axis(f.direction), f.number - 1] = True
+            if root in JAW_CARRIED:
+                carried[c] = True
+                for f in own:
+                    a = _axis(f.direction)
+                    if a in jaw_axis:
+                        axis_faps[c, a, jaw_axis[a] - 1] = True
+        self.axis_faps = axis_faps.reshape(n * 3, N_FAPS)
+        self.carried = carried
+        # The jaw's share at each control that has a vertex (0 for free controls and without a hinge).
+        self.share = np.zeros(n)
+        if shares is not None and jaw.hinge is not None:
+            for j, cid in enumerate(rig.control_ids):
+                i = rig.control_vertex.get(cid)
+                if i is not None:
+                    self.share[int(rig.control_of[j])] = shares[i]
+        self.turned = np.flatnonzero(self.share > 0)
+        self.hinge = jaw.hinge
+        self._soft = np.asarray(FAPS[OPEN_JAW - 1].direction, float) * fapu.unit(FAPS[OPEN_JAW - 1].fapu)
+        self._final = np.zeros((n, 3))
+        self._target = np.zeros((n, 3))
+
+    def sent_axes(self, sent: np.ndarray) -> np.ndarray:
+        """(controls, 3) bool: the axes the sent FAPs define this frame."""
+        return (self.axis_faps @ sent.astype(float) > 0).reshape(-1, 3)
+
+    def chin_motion(self, jaw: JawMotion, v: np.ndarray) -> np.ndarray:
+        """(3,) the chin's (2.1's) displacement this frame: where the jaw's turn takes it, and
+        with the teeth shut its soft tissue's (soft_chin). None without a hinge: the jaw's
+        translation is then in the controls' displacements already."""
+        if self.hinge is None:
+            return np.zeros(3)
+        chin = self.hinge.chin
+        return jaw.rotation @ chin + jaw.translation - chin + self.soft_chin(v)
+
+    def soft_chin(self, v: np.ndarray) -> np.ndarray:
+        """(3,) the chin's soft tissue's displacement with the teeth shut: raised by open_jaw
+        below 0 over a hinge (the turn cannot close the jaw further). The points the jaw carries
+        take it on their own axes through the chin's motion; the DFFD spreads it."""
+        if self.hinge is None or v[OPEN_JAW - 1] >= 0:
+            return np.zeros(3)
+        return self._soft * min(v[OPEN_JAW - 1], 0.0)
+
+    def final(self, dq: np.ndarray, jaw: JawMotion, out: np.ndarray) -> np.ndarray:
+        """Where each control ends after the skin's jaw turn: rest + dq, turned by its share."""
+        np.add(self.rest, dq, out=out)
+        if self.hinge is not None and len(self.turned) and (jaw.angle or jaw.shift.any()):
+            self._turn(out, self.turned, self.share[self.turned], jaw, 1.0)
+        return out
+
+    def before_turn(self, final: np.ndarray, jaw: JawMotion, out: np.ndarray) -> np.ndarray:
+        """The displacements (before the turn) that put the controls at `final`."""
+        np.subtract(final, self.rest, out=out)
+        if self.hinge is not None and len(self.turned) and (jaw.angle or jaw.shift.any()):
+            p = final[self.turned].copy()
+            self._turn(p, np.arange(len(p)), self.share[self.turned], jaw, -1.0)
+            out[self.turned] = p - self.rest[self.turned]
+        return out
+
+    def _turn(self, points: np.ndarray, idx: np.ndarray, share: np.ndarray, jaw: JawMotion, sign: float) -> None:
+        """points[idx] turned about the hinge by share x angle then moved by share x shift
+        (sign 1), or that undone (sign -1), in place (the hinge axis is the face's x)."""
+        pivot = self.hinge.pivot
+        a = share * jaw.angle
+        c, s = np.cos(a), np.sin(a)
+        if sign < 0:
+            points[idx] -= share[:, None] * jaw.shift
+            s = -s
+        y, z = points[idx, 1] - pivot[1], points[idx, 2] - pivot[2]
+        points[idx, 1] = pivot[1] + c * y - s * z
+        points[idx, 2] = pivot[2] + s * y + c * z
+        if sign > 0:
+            points[idx] += share[:, None] * jaw.shift
+
+    def resolve(self, dq: np.ndarray, own: np.ndarray, v: np.ndarray, sent: np.ndarray, jaw: JawMotion,
+                stop=None) -> np.ndarray:
+        """Set every control's sent axes exactly (in place on dq, the displacements before the
+        jaw's turn): `own`, its own FAPs' displacement (PointMotion's), plus the chin's for a
+        point the jaw carries; anatomy's additions in dq stay on the other axes.
+        `stop(final, jaw, dq, exact)`, if given, then acts on the final positions (the lips'
+        stops; dq still the displacements before exactness, exact the sent axes).
+        Returns the (controls, 3) final positions."""
+        exact = self.sent_axes(sent)
+        final = self.final(dq, jaw, self._final)
+        target = self._target
+        np.add(self.rest, own, out=target)
+        if self.carried.any():
+            target[self.carried] += self.chin_motion(jaw, v)
+        final[exact] = target[exact]
+        if stop is not None:
+            stop(final, jaw, dq, exact)
+        self.before_turn(final, jaw, dq)
+        return final
