@@ -106,6 +106,23 @@ def test_each_part_is_one_mesh_with_its_vertices_first_in_their_own_order(rig, f
     assert glb.json["extras"]["fapplayer"]["targets"]
 
 
+def test_the_rigs_skin_weights_are_the_files(rig):
+    # The fit (and the residual check of residual.py) must see the joint weights a player
+    # blends with: four joints a vertex, normalized uint16, not the Animator's shares as floats.
+    from fapplayer.export.linear import JOINTS
+
+    glb = read_glb(glb_bytes(rig))
+    for layout in rig.parts:
+        mesh = next(m for m in glb.json["meshes"] if m["name"] == layout.name)
+        attributes = mesh["primitives"][0]["attributes"]
+        n = layout.stop - layout.start
+        joints = glb.accessor(attributes["JOINTS_0"])[:n].astype(np.int64)
+        weights = glb.accessor(attributes["WEIGHTS_0"])[:n]
+        stored = np.zeros((n, len(JOINTS)))
+        np.add.at(stored, (np.arange(n)[:, None], joints), weights)
+        np.testing.assert_allclose(stored, rig.skin[layout.start:layout.stop], rtol=0, atol=1e-12)
+
+
 def test_seam_split_gives_each_mesh_vertex_one_uv(face_and_animator):
     part = face_and_animator[0].parts["skin"]
     split = split_seams(part)

@@ -24,7 +24,7 @@ import numpy as np
 from ..face.model import FacePart
 from ..mpeg4 import FAPS
 from .gltf import ARRAY_BUFFER, ELEMENT_ARRAY_BUFFER, Gltf
-from .linear import JOINTS, FrameFit, LinearRig, invert
+from .linear import JOINTS, FrameFit, LinearRig, invert, skin_influences
 
 #: glTF is in metres, the face in centimetres.
 METRES_PER_UNIT = 0.01
@@ -33,8 +33,6 @@ PARENT = {"base": None, "neck": "base", "head": "neck", "jaw_base": "base", "jaw
           "l_eye": "head", "r_eye": "head"}
 #: The aspect ratio the cameras are framed for (play's default 640x480).
 CAMERA_ASPECT = 4.0 / 3.0
-#: Joint weights below this are left out (the others renormalised).
-MIN_WEIGHT = 1e-4
 
 
 @dataclass
@@ -209,7 +207,7 @@ class DocumentBuilder:
         }
         if split.uv is not None:
             attributes["TEXCOORD_0"] = doc.accessor(split.uv.astype(np.float32), target=ARRAY_BUFFER)
-        joints, weights = self._influences(rig.skin[rows])
+        joints, weights = skin_influences(rig.skin[rows])
         attributes["JOINTS_0"] = doc.accessor(joints, target=ARRAY_BUFFER)
         attributes["WEIGHTS_0"] = doc.accessor(weights, target=ARRAY_BUFFER, normalized=True)
         faces = split.faces.astype(np.uint16 if len(rows) <= 65535 else np.uint32).ravel()
@@ -242,22 +240,6 @@ class DocumentBuilder:
         node = doc.add("nodes", {"name": layout.name, "mesh": doc.add("meshes", mesh), "skin": self.skin})
         self.mesh_nodes[layout.name] = node
         return node
-
-    @staticmethod
-    def _influences(skin: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """JOINTS_0 (uint8) and WEIGHTS_0 (normalized uint16, summing to 1) of skin rows (n, 8)."""
-        w = np.where(skin >= MIN_WEIGHT, skin, 0.0)
-        order = np.argsort(-w, axis=1, kind="stable")[:, :4]
-        top = np.take_along_axis(w, order, axis=1)
-        if np.any(np.count_nonzero(w, axis=1) > 4):
-            raise ValueError("a vertex has more than four joints")
-        top = top / top.sum(axis=1, keepdims=True)
-        # Unused slots point at joint 0 with weight 0. Weights as normalized uint16 (a step of
-        # 1.5e-5: 1.5 um at 10 cm from a joint turned by a radian), rounded sums fixed on the largest.
-        joints = np.where(top > 0, order, 0).astype(np.uint8)
-        q = np.round(top * 65535.0).astype(np.int64)
-        q[:, 0] += 65535 - q.sum(axis=1)
-        return joints, q.astype(np.uint16)
 
     def cameras(self) -> list[int]:
         """One camera node per view of the renderer, framed as play frames it at 4:3."""

@@ -60,6 +60,10 @@ STILL = 1.5e-7
 SPARSE = 1.5e-5
 #: Tikhonov damping of the per-frame fit, relative to the mean diagonal of the normal matrix.
 DAMPING = 1e-6
+#: Joint weights below this are left out of a vertex's skin (the others renormalised).
+MIN_WEIGHT = 1e-4
+#: glTF's limit: four joints a vertex (JOINTS_0, WEIGHTS_0).
+MAX_INFLUENCES = 4
 #: Roles whose parts move with the head only; "hidden" parts are never drawn and not exported.
 HEAD_ROLES = ("upper_teeth", "other")
 EYE_ROLES = {"left_eye": "l_eye", "right_eye": "r_eye"}
@@ -249,6 +253,29 @@ class LinearRig:
         self.normal_factor = cho_factor(g)
 
 
+def skin_influences(skin: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """JOINTS_0 (uint8) and WEIGHTS_0 (normalized uint16, summing to 65535) of skin rows (n, 8)."""
+    w = np.where(skin >= MIN_WEIGHT, skin, 0.0)
+    order = np.argsort(-w, axis=1, kind="stable")[:, :MAX_INFLUENCES]
+    top = np.take_along_axis(w, order, axis=1)
+    if np.any(np.count_nonzero(w, axis=1) > MAX_INFLUENCES):
+        raise ValueError("a vertex has more than four joints")
+    top = top / top.sum(axis=1, keepdims=True)
+    # Unused slots point at joint 0 with weight 0. Weights as normalized uint16 (a step of
+    # 1.5e-5: 1.5 um at 10 cm from a joint turned by a radian), rounded sums fixed on the largest.
+    joints = np.where(top > 0, order, 0).astype(np.uint8)
+    q = np.round(top * 65535.0).astype(np.int64)
+    q[:, 0] += 65535 - q.sum(axis=1)
+    return joints, q.astype(np.uint16)
+
+
+def skin_from_influences(joints: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """(n, 8) skin rows of JOINTS_0 and WEIGHTS_0 (the weights a glTF player blends with)."""
+    skin = np.zeros((len(joints), len(JOINTS)))
+    np.add.at(skin, (np.arange(len(joints))[:, None], joints.astype(np.int64)), weights / 65535.0)
+    return skin
+
+
 def exported_parts(animator: Animator) -> list[str]:
     """The parts a file gets: every part but the hidden ones (shading shells, corneas), in face order."""
     return [name for name, part in animator.face.parts.items() if part.role != "hidden"]
@@ -284,6 +311,9 @@ def build_linear_rig(animator: Animator, faps: Iterable[int] | None = None) -> L
 
     neutral = rig.stacked(animator.pose(np.zeros(len(FAPS))).parts)
     _assign_skin(rig, neutral)
+    # The skin as the file stores it (four joints, uint16 weights), so that the fit sees the
+    # weights a player blends with.
+    rig.skin = skin_from_influences(*skin_influences(rig.skin))
     _build_targets(rig, neutral, faps)
     rig.prepare()
     return rig
