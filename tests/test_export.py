@@ -63,9 +63,45 @@ def test_real_streams_play_within_3mm_of_the_animator(name, rig, face_and_animat
     from fapplayer import read_fap
 
     stream = read_fap(shared_path("streams", name))
-    glb = read_glb(glb_bytes(rig, stream, fit_stream(rig, stream)))
+    fits = fit_stream(rig, stream)
+    glb = read_glb(glb_bytes(rig, stream, fits))
     worst, where = worst_miss(glb, face_and_animator[1], stream)
     assert worst <= LIMIT_CM, f"{name}: {10 * worst:.2f} mm off at {where}"
+    # ... and within the bound the stream's residual targets hold every frame to (1 mm here).
+    assert worst <= fits.bound + 1e-5 and np.all(fits.after <= fits.bound + 1e-9), where
+    assert fits.bound < LIMIT_CM / 2
+
+
+def test_a_basis_missing_whole_faps_still_plays_within_the_bound(face_and_animator):
+    # The bound holds by construction, not by the basis being good: a basis of the jaw alone
+    # misses the lips, brows and lids of a real stream (6.6 mm in xface_test), and the stream's
+    # residual targets (export/residual.py) still bring every frame within the bound.
+    from fapplayer import read_fap
+    from fapplayer.export.linear import build_linear_rig
+
+    animator = face_and_animator[1]
+    poor = build_linear_rig(animator, faps=[3])
+    stream = read_fap(shared_path("streams", "xface_test.fap"))
+    fits = fit_stream(poor, stream)
+    assert fits.before.max() > 2 * LIMIT_CM  # the basis alone is far off
+    assert fits.shared > 0  # the misses are shared between frames, not all keyed
+    glb = read_glb(glb_bytes(poor, stream, fits))
+    worst, where = worst_miss(glb, animator, stream)
+    assert worst <= fits.bound + 1e-5, f"{10 * worst:.2f} mm off at {where}"
+
+
+def test_frames_that_miss_alike_share_their_residual_target(rig, face_and_animator):
+    # A pose the basis misses, held for eight frames: one residual target for all of them.
+    values = np.repeat(small_stream().values[-1:], 8, axis=0)
+    stream = FapStream.from_values(values, fps=25.0, name="held")
+    fits = fit_stream(rig, stream)
+    assert fits.before.max() > fits.bound  # the basis misses it
+    added = fits.rig.n_targets - rig.n_targets
+    assert 1 <= added <= 2 and fits.shared + fits.keyed == added
+    assert all(t.kind == "residual" for t in fits.rig.target_list[rig.n_targets:])
+    np.testing.assert_array_equal(fits[0].weights, fits[7].weights)
+    worst, where = worst_miss(read_glb(glb_bytes(rig, stream, fits)), face_and_animator[1], stream)
+    assert worst <= fits.bound + 1e-5, where
 
 
 def test_blender_file_keeps_weights_in_0_1_and_plays_the_same(rig, face_and_animator):
@@ -78,8 +114,10 @@ def test_blender_file_keeps_weights_in_0_1_and_plays_the_same(rig, face_and_anim
         if channel["target"]["path"] == "weights":
             w = glb.accessor(sampler["output"])
             assert w.min() >= 0.0 and w.max() <= 1.0
+    names = glb.json["extras"]["fapplayer"]["targets"]
+    assert any(t["kind"] == "residual" for t in names)  # the stream's own targets are split too
     worst, where = worst_miss(glb, face_and_animator[1], stream)
-    assert worst <= LIMIT_CM, where
+    assert worst <= LIMIT_CM and worst <= fits.bound + 1e-5, where
     default, _ = worst_miss(read_glb(glb_bytes(rig, stream, fits)), face_and_animator[1], stream)
     assert abs(worst - default) < 1e-4  # the split is the same geometry
 
@@ -157,7 +195,7 @@ def test_a_player_sampling_at_k_over_fps_shows_frame_k(rig):
     skin = rig.part("skin")
     for k in range(stream.n_frames):
         shown = sample_meshes(glb, k / 30.0)["skin"][: skin.stop - skin.start] / METRES_PER_UNIT
-        expected = rig.play(fits[k])[skin]
+        expected = fits.rig.play(fits[k])[skin]
         assert np.abs(shown - expected).max() < 1e-3, k
     anim = glb.json["animations"][0]
     end = glb.accessor(anim["samplers"][0]["input"])[-1]

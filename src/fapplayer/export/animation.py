@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import os
 import shutil
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -19,6 +20,7 @@ from ..errors import FapplayerError, OutputError
 from ..stopping import raise_if_stopped
 from .document import METRES_PER_UNIT, DocumentBuilder
 from .linear import JOINTS, NECK_JOINT_SHARE, FrameFit, LinearRig, build_linear_rig
+from .residual import StreamFit, close_stream
 
 if TYPE_CHECKING:
     from ..animate import Animator
@@ -57,18 +59,24 @@ def rig_for(face: FaceModel | None = None, animator: Animator | None = None) -> 
     return build_linear_rig(animator)
 
 
-def fit_stream(rig: LinearRig, stream: FapStream) -> list[FrameFit]:
-    """Every frame of `stream` fitted to the rig (stopping between frames when a stop signal came)."""
-    fits = []
-    for fit in rig.fits(stream):
-        raise_if_stopped()
-        fits.append(fit)
-    return fits
+def fit_stream(rig: LinearRig, stream: FapStream) -> StreamFit:
+    """Every frame of `stream` fitted to the rig, with the stream's own residual targets where the
+    rig's basis misses a frame by more than the bound (residual.py); stops between frames when a
+    stop signal came."""
+    def checked():
+        for pair in rig.fits_and_misses(stream):
+            raise_if_stopped()
+            yield pair
+
+    return close_stream(rig, checked())
 
 
-def glb_bytes(rig: LinearRig, stream: FapStream | None = None, fits: list[FrameFit] | None = None, *,
+def glb_bytes(rig: LinearRig, stream: FapStream | None = None, fits: Sequence[FrameFit] | None = None, *,
               blender: bool = False, audio: dict | None = None) -> bytes:
-    """The .glb of a rig, animated by a stream's `fits` when given (see document.py)."""
+    """The .glb of a rig, animated by a stream's `fits` when given (see document.py); fits from
+    `fit_stream` bring the rig they were made on (the rig with the stream's targets)."""
+    if isinstance(fits, StreamFit):
+        rig = fits.rig
     builder = DocumentBuilder(rig)
     if fits is not None and blender:
         fits = builder.split_signs(fits)
@@ -98,7 +106,7 @@ def describe(builder: DocumentBuilder, stream: FapStream | None = None) -> dict:
     rig = builder.rig
     animator = rig.animator
     face = animator.face
-    targets = [{"name": name, "fap": t.fap, "side": t.side, "kind": t.kind, "value": float(value)}
+    targets = [{"name": name, "fap": t.fap or None, "side": t.side, "kind": t.kind, "value": float(value)}
                for name, t, value in zip(builder.target_names, builder.entries, builder.values)]
     joints = {
         "head": {"faps": [48, 49, 50], "pivot": rig.pivots["head"].tolist(),
@@ -120,7 +128,9 @@ def describe(builder: DocumentBuilder, stream: FapStream | None = None) -> dict:
         "targets": targets,
         "target_weights": "weight 1 is the target's FAP at 'value'; a 'side' target takes values of "
                           "that sign only; a corrective adds what its FAP's primary target misses "
-                          "from the primary's value to its own",
+                          "from the primary's value to its own; a residual target (no FAP) is the "
+                          "stream's own, what the FAP targets miss in some of its frames, weighted by "
+                          "the animation alone",
         "joints": joints,
         "joint_order": list(JOINTS),
         "fap_names": {str(f.number): f.name for f in FAPS},
@@ -204,5 +214,5 @@ def _target_count(data: bytes) -> int:
     return len(doc.get("extras", {}).get("fapplayer", {}).get("targets", []))
 
 
-__all__ = ["ExportResult", "OutputError", "audio_beside", "export_animation", "export_face", "fit_stream",
+__all__ = ["ExportResult", "OutputError", "StreamFit", "audio_beside", "export_animation", "export_face", "fit_stream",
            "glb_bytes", "rig_for"]

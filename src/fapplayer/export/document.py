@@ -130,6 +130,8 @@ class DocumentBuilder:
     # ---------------------------------------------------------------- pieces
     @staticmethod
     def _target_name(t, sign: str = "") -> str:
+        if t.kind == "residual":
+            return f"residual {t.label}{sign}"
         side = {1.0: "+", -1.0: "-", 0.0: ""}[t.side]
         kind = " corrective" if t.kind == "corrective" else ""
         return f"FAP{t.fap} {FAPS[t.fap - 1].name}{side}{kind}{sign}"

@@ -86,13 +86,16 @@ class Target:
     `side` is +1 or -1 for a target of one sign (a FAP whose two sides move differently, or a
     unidirectional FAP: +1), 0 for one that serves both signs (weight = value / `value`). A
     "corrective" target is what the primary one misses at `value`: 0 up to the primary's value,
-    rising linearly to 1 at its own.
+    rising linearly to 1 at its own. A "residual" target belongs to one stream, not to a FAP
+    (`fap` 0, `value` 0): what the FAP targets miss in some of its frames (residual.py); its
+    `label` says which.
     """
 
     fap: int
     side: float
     kind: str
     value: float
+    label: str = ""
 
 
 def rigid_fit(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -227,21 +230,42 @@ class LinearRig:
 
     def fit(self, parts, time: float = 0.0) -> FrameFit:
         """The joints and weights that reproduce a pose's `parts` best (module docstring)."""
+        return self.fit_and_miss(parts, time)[0]
+
+    def fit_and_miss(self, parts, time: float = 0.0) -> tuple[FrameFit, np.ndarray]:
+        """The fit of a pose's `parts` and what its morphs miss, (n, 3) in the rest frame: the
+        morph a vertex would need on top of the weighted targets to land on the pose. A vertex
+        is played at most that far from the pose (skinning blends rotations with weights
+        summing to 1, which never lengthens a vector)."""
         y = self.stacked(parts)
         joints = self.joint_matrices(y)
         residual = (self.unskin(y, joints) - self.rest).ravel()
         if not self.n_targets:
-            return FrameFit(joints, np.zeros(0), time)
+            return FrameFit(joints, np.zeros(0), time), residual.reshape(-1, 3)
         from scipy.linalg import cho_solve
 
         if self.normal_factor is None:
             self.prepare()
-        return FrameFit(joints, cho_solve(self.normal_factor, self.targets.T @ residual), time)
+        weights = cho_solve(self.normal_factor, self.targets.T @ residual)
+        return FrameFit(joints, weights, time), (residual - self.targets @ weights).reshape(-1, 3)
 
     def fits(self, stream) -> Iterator[FrameFit]:
         """One FrameFit per frame of `stream` (the Animator's held values, fill options, FAP 1/2)."""
+        for fit, _ in self.fits_and_misses(stream):
+            yield fit
+
+    def fits_and_misses(self, stream) -> Iterator[tuple[FrameFit, np.ndarray]]:
+        """`fit_and_miss` of every frame of `stream`."""
         for pose in self.animator.frames(stream):
-            yield self.fit(pose.parts, pose.time or 0.0)
+            yield self.fit_and_miss(pose.parts, pose.time or 0.0)
+
+    def with_targets(self, columns: sp.spmatrix, targets: list[Target]) -> LinearRig:
+        """This rig with more targets after its own (a stream's: residual.py); the rest is shared."""
+        from dataclasses import replace
+
+        return replace(self, targets=sp.hstack([self.targets, columns], format="csc"),
+                       target_list=self.target_list + list(targets), normal_factor=None,
+                       warnings=list(self.warnings))
 
     def prepare(self) -> None:
         """Factor the normal equations of the fit (once per rig; damped, so near-twin targets such
@@ -311,8 +335,8 @@ def build_linear_rig(animator: Animator, faps: Iterable[int] | None = None) -> L
 
     neutral = rig.stacked(animator.pose(np.zeros(len(FAPS))).parts)
     _assign_skin(rig, neutral)
-    # The skin as the file stores it (four joints, uint16 weights), so that the fit sees the
-    # weights a player blends with.
+    # The skin as the file stores it (four joints, uint16 weights), so that the fit and the
+    # residual check see the weights a player blends with.
     rig.skin = skin_from_influences(*skin_influences(rig.skin))
     _build_targets(rig, neutral, faps)
     rig.prepare()
