@@ -54,10 +54,11 @@ CORRECTIVE = 0.003
 ASYMMETRY = 0.0015
 #: Below this a vertex is not moved by a probe.
 STILL = 1.5e-7
-#: A target leaves out the vertices it moves less than this at weight 1 (a micrometre on the
-#: built-in head, far below what shows, and a sixth of the file: DFFD's support is wide and thin
-#: at its edge).
-SPARSE = 1.5e-5
+#: A target leaves out the vertices it moves less than this at weight 1 (10 micrometres on the
+#: built-in head, far below what shows, and a quarter of the targets' bytes: DFFD's support is
+#: wide and thin at its edge). What the dropped rows add up to in a frame is measured with the
+#: rest of its miss, and held to the bound by residual.py.
+SPARSE = 1.5e-4
 #: Tikhonov damping of the per-frame fit, relative to the mean diagonal of the normal matrix.
 DAMPING = 1e-6
 #: Joint weights below this are left out of a vertex's skin (the others renormalised).
