@@ -8,11 +8,14 @@ Prints, each with how it is measured:
   Animator posing the same frames (the ratio is what the fit and the writing add);
 - the Khronos glTF validator's errors and warnings on it (npm gltf-validator, when installed);
 - the farthest any vertex is from the Animator's (what `fapplayer play` renders), over every
-  frame of the 7 shared real streams, played through the numpy glTF player (export/sample.py);
+  frame of the 7 shared real streams: with the FAP basis alone ("basis", the per-frame fit
+  before the stream's residual targets) and played from the file and from its --blender split
+  through the numpy glTF player (export/sample.py), with the residual targets each needed;
 - per FAP, alone at a strong value of each sign (FAR and half of it), the farthest vertex of the
-  fitted file ("fit": what an exported stream plays) and of the basis driven linearly from the
-  FAP value alone ("live": what an engine driving `--face-only` gets, with the joints right):
-  the table in docs/gltf.md.
+  per-frame fit on the basis alone ("fit"), of the exported stream of those values with its
+  residual targets ("export"), and of the basis driven linearly from the FAP value alone
+  ("live": what an engine driving `--face-only` gets, with the joints right): the table in
+  docs/gltf.md.
 """
 from __future__ import annotations
 
@@ -68,6 +71,11 @@ def worst(glb, animator, stream) -> tuple[float, float, str]:
     return far, rms, where
 
 
+def basis_only(rig, fits) -> list[FrameFit]:
+    """A StreamFit's frames without the stream's residual targets (what the FAP basis alone plays)."""
+    return [FrameFit(f.joints, f.weights[:rig.n_targets], f.time) for f in fits]
+
+
 def live_weights(rig, values: np.ndarray) -> np.ndarray:
     """Weights from FAP values alone, as extras.fapplayer.target_weights describes them."""
     w = np.zeros(rig.n_targets)
@@ -106,10 +114,13 @@ def main() -> int:
         pass
     posing = time.perf_counter() - t0
     t0 = time.perf_counter()
-    data = glb_bytes(rig, stream, fit_stream(rig, stream))
+    fits = fit_stream(rig, stream)
+    data = glb_bytes(rig, stream, fits)
     export = time.perf_counter() - t0
     print(f"10 s stream ({stream.n_frames} frames, {stream.duration:.2f} s): .glb {len(data) / 1e6:.2f} MB "
-          f"(goal <= 6); export {export:.2f} s, {export / posing:.1f}x the Animator posing the frames ({posing:.2f} s)")
+          f"(goal <= 6; {fits.shared} shared and {fits.keyed} keyed residual targets, "
+          f"{(len(data) - len(glb_bytes(rig, stream, basis_only(rig, fits)))) / 1e3:.0f} kB); export {export:.2f} s, "
+          f"{export / posing:.1f}x the Animator posing the frames ({posing:.2f} s)")
 
     node = shutil.which("node")
     if node and (ROOT / "node_modules" / "gltf-validator").is_dir():
@@ -124,35 +135,48 @@ def main() -> int:
     else:
         print("Khronos glTF validator: not installed (npm ci)")
 
-    overall = 0.0
+    overall = overall_blender = 0.0
+    print(f"worst vertex against the Animator (mm; the residual targets' bound {10 * fits.bound:.2f}):")
     for name in STREAMS:
         s = read_fap(SHARED / name)
-        far, rms, where = worst(read_glb(glb_bytes(rig, s, fit_stream(rig, s))), animator, s)
-        overall = max(overall, far)
-        print(f"  {name:30s} {s.n_frames:4d} frames: worst {10 * far:.3f} mm ({where}), "
-              f"worst frame RMS {10 * rms:.3f} mm")
-    print(f"worst vertex over the 7 shared streams: {10 * overall:.3f} mm (goal <= 3)")
+        fitted = fit_stream(rig, s)
+        far, rms, where = worst(read_glb(glb_bytes(rig, s, fitted)), animator, s)
+        split, _, _ = worst(read_glb(glb_bytes(rig, s, fitted, blender=True)), animator, s)
+        overall, overall_blender = max(overall, far), max(overall_blender, split)
+        print(f"  {name:30s} {s.n_frames:4d} frames: basis {10 * fitted.before.max():.3f}, file {10 * far:.3f} "
+              f"({where}), --blender {10 * split:.3f}; worst frame RMS {10 * rms:.3f}; residual targets "
+              f"{fitted.shared} shared, {fitted.keyed} keyed")
+    print(f"worst vertex over the 7 shared streams: {10 * overall:.3f} mm, --blender {10 * overall_blender:.3f} mm "
+          f"(goal <= 3)")
 
     if args.no_faps:
         return 0
-    print("\nper FAP alone (mm): fit = exported stream, live = --face-only driven from the value")
-    print(f"{'FAP':>3s} {'name':22s} {'values':>16s} {'fit':>6s} {'live':>6s}")
+    print("\nper FAP alone (mm): fit = the basis alone, export = an exported stream (with its residual targets), "
+          "live = --face-only driven from the value")
+    print(f"{'FAP':>3s} {'name':22s} {'values':>16s} {'fit':>6s} {'export':>6s} {'live':>6s}")
     for k in animator.animatable_faps:
         if k <= 2:
             continue
         far = probe_value(animator, k, far=True)
         values = [far / 2, far] + ([-far / 2, -far] if FAPS[k - 1].bidirectional else [])
-        fit_worst = live_worst = 0.0
-        for value in values:
-            v = np.zeros(len(FAPS))
-            v[k - 1] = value
+        fit_worst = export_worst = live_worst = 0.0
+        rows = np.zeros((len(values), len(FAPS)))
+        rows[:, k - 1] = values
+        # The values as a stream sending FAP k alone, against the stream's own poses.
+        one = FapStream.from_values(rows, rows != 0, fps=25.0, name=f"FAP {k}")
+        exported = fit_stream(rig, one)
+        for f, pose in enumerate(animator.frames(one)):
+            y = rig.stacked(pose.parts)
+            export_worst = max(export_worst, float(np.linalg.norm(exported.rig.play(exported[f]) - y, axis=1).max()))
+        for v in rows:
             y = rig.stacked(animator.pose(v).parts)
             fitted = rig.fit(animator.pose(v).parts)
             fit_worst = max(fit_worst, float(np.linalg.norm(rig.play(fitted) - y, axis=1).max()))
             live = FrameFit(fitted.joints, live_weights(rig, v))
             live_worst = max(live_worst, float(np.linalg.norm(rig.play(live) - y, axis=1).max()))
         shown = f"±{far:.0f}" if FAPS[k - 1].bidirectional else f"0..{far:.0f}"
-        print(f"{k:3d} {FAPS[k - 1].name:22s} {shown:>16s} {10 * fit_worst:6.2f} {10 * live_worst:6.2f}")
+        print(f"{k:3d} {FAPS[k - 1].name:22s} {shown:>16s} {10 * fit_worst:6.2f} {10 * export_worst:6.2f} "
+              f"{10 * live_worst:6.2f}")
     return 0
 
 

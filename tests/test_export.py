@@ -104,6 +104,20 @@ def test_frames_that_miss_alike_share_their_residual_target(rig, face_and_animat
     assert worst <= fits.bound + 1e-5, where
 
 
+def test_a_10_s_real_stream_makes_at_most_6_mb(rig):
+    # The size goal, held here because the bound is held by the stream's residual
+    # targets: a rig that the basis follows less well makes a bigger file, never a worse one.
+    from fapplayer import read_fap
+
+    parts = [read_fap(shared_path("streams", name)) for name in ("xface_joy.fap", "xface_anger.fap", "xface_test.fap")]
+    stream = FapStream.from_values(np.concatenate([p.values for p in parts]), np.concatenate([p.mask for p in parts]),
+                                   fps=25.0, name="ten seconds")
+    assert stream.duration >= 10.0
+    fits = fit_stream(rig, stream)
+    assert fits.after.max() <= fits.bound
+    assert len(glb_bytes(rig, stream, fits)) <= 6_000_000
+
+
 def test_blender_file_keeps_weights_in_0_1_and_plays_the_same(rig, face_and_animator):
     stream = small_stream()
     fits = fit_stream(rig, stream)
