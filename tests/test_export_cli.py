@@ -25,6 +25,9 @@ def test_export_writes_the_glb_and_its_audio(tmp_path, capsys):
     assert "wrote" in err and "43 frames" in err and "anim.wav" in err
     extras = read_glb(out.read_bytes()).json["extras"]["fapplayer"]
     assert extras["stream"]["frames"] == 43 and extras["audio"]["uri"] == "anim.wav"
+    residual = sum(t["kind"] == "residual" for t in extras["targets"])  # the line says how many are the stream's
+    assert f"{len(extras['targets'])} morph targets" in err
+    assert (f"({residual} of them the stream's residual targets)" in err) == (residual > 0)
     assert (tmp_path / "anim.wav").read_bytes() == shared_path("streams", "xface_sample.wav").read_bytes()
 
 

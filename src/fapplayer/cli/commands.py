@@ -364,7 +364,8 @@ def export(args: argparse.Namespace) -> int:
     if not args.quiet:
         what = f"{result.frames} frames, " if result.frames else "the face at rest, "
         beside = f"; the audio beside it: {result.audio}" if result.audio is not None else ""
-        print(f"wrote {result.output}: {what}{result.targets} morph targets, {result.bytes / 1e6:.2f} MB{beside}",
+        own = f" ({result.residual} of them the stream's residual targets)" if result.residual else ""
+        print(f"wrote {result.output}: {what}{result.targets} morph targets{own}, {result.bytes / 1e6:.2f} MB{beside}",
               file=sys.stderr)
     return 0
 

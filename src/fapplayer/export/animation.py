@@ -38,6 +38,7 @@ class ExportResult:
     targets: int  # morph targets in the file
     audio: Path | None = None  # the audio beside the .glb
     warnings: list[str] = field(default_factory=list)
+    residual: int = 0  # of the targets, the stream's own residual ones (residual.py)
 
 
 def audio_beside(output: str | os.PathLike, audio: str | os.PathLike) -> Path:
@@ -189,7 +190,9 @@ def export_animation(stream: FapStream | str | os.PathLike, output: str | os.Pat
     else:
         with atomic_path(out) as tmp:
             tmp.write_bytes(data)
-    return ExportResult(out, len(data), len(fits), _target_count(data), Path(copy) if copy else None, warnings)
+    targets = _targets(data)
+    return ExportResult(out, len(data), len(fits), len(targets), Path(copy) if copy else None, warnings,
+                        sum(t["kind"] == "residual" for t in targets))
 
 
 def export_face(output: str | os.PathLike, *, face: FaceModel | None = None, animator: Animator | None = None,
@@ -203,15 +206,15 @@ def export_face(output: str | os.PathLike, *, face: FaceModel | None = None, ani
     data = glb_bytes(rig)
     with atomic_path(out) as tmp:
         tmp.write_bytes(data)
-    return ExportResult(out, len(data), 0, _target_count(data), None,
+    return ExportResult(out, len(data), 0, len(_targets(data)), None,
                         list(rig.animator.face.warnings) + list(rig.warnings) + list(rig.animator.warnings))
 
 
-def _target_count(data: bytes) -> int:
+def _targets(data: bytes) -> list[dict]:
     from .gltf import read_glb
 
     doc = read_glb(data).json
-    return len(doc.get("extras", {}).get("fapplayer", {}).get("targets", []))
+    return doc.get("extras", {}).get("fapplayer", {}).get("targets", [])
 
 
 __all__ = ["ExportResult", "OutputError", "StreamFit", "audio_beside", "export_animation", "export_face", "fit_stream",
