@@ -2,6 +2,8 @@
 from __future__ import annotations
 
 import os
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -62,3 +64,21 @@ def cli_error(argv, capsys) -> str:
     err = capsys.readouterr().err
     assert code == 2 and err.startswith("error: ") and err.count("\n") == 1, (code, err)
     return err
+
+
+def source_env() -> dict:
+    """The environment for a subprocess that imports the fapplayer under test."""
+    import fapplayer
+
+    src = str(Path(fapplayer.__file__).resolve().parents[1])
+    return dict(os.environ, PYTHONPATH=src + os.pathsep + os.environ.get("PYTHONPATH", ""))
+
+
+def dead_runs_partial(target: Path, folder: bool = False) -> Path:
+    """A partial of `target` left by a run of this PID space that died (SIGKILL: its lock went with it)."""
+    code = ("import os, sys; from pathlib import Path; from fapplayer.files import claim_partial; "
+            f"p = claim_partial(Path(sys.argv[1]), folder={folder}); open(p, 'ab').write(b'half') if not {folder} else None; "
+            "print(p, flush=True); os._exit(9)")
+    out = subprocess.run([sys.executable, "-c", code, str(target)], env=source_env(), capture_output=True, text=True)
+    assert out.returncode == 9, out.stderr
+    return Path(out.stdout.strip())

@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from fapplayer import files
 from fapplayer.batch import BatchItem, audio_beside, render_many
 from fapplayer.cli import main
 from fapplayer.output.probe import probe_video
@@ -167,7 +168,7 @@ def test_a_dask_worker_killed_mid_item_is_retried_and_its_attempts_counted(tmp_p
         while time.monotonic() < deadline:
             for p in partials(out) if out.exists() else []:
                 if p.startswith(".s0.partial-"):
-                    killed.append(int(p.split("partial-")[1].split("-")[0]))  # the Dask worker writing s0
+                    killed.append(files.parse_partial(p).pid)  # the Dask worker writing s0
                     os.kill(killed[0], signal.SIGKILL)
                     return
             time.sleep(0.01)
@@ -243,7 +244,7 @@ def test_killed_worker_is_retried_and_interrupted_batch_resumes(tmp_path):
         if killed is None:
             for p in partials(out) if out.exists() else []:
                 if p.startswith(".s0.partial-"):
-                    killed = int(p.split("partial-")[1].split("-")[0])  # the worker writing s0
+                    killed = files.parse_partial(p).pid  # the worker writing s0
                     os.kill(killed, signal.SIGKILL)
         if (out / "batch.json").exists():
             data = report(out)  # valid JSON at every moment: it is replaced, never rewritten in place

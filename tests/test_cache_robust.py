@@ -98,14 +98,10 @@ def test_the_cli_prints_an_unwritable_cache_as_one_line(tmp_path, monkeypatch, c
 
 
 def test_a_killed_runs_partial_cache_file_is_removed_by_the_next_write():
-    import subprocess
-    import sys
+    from conftest import dead_runs_partial
 
-    dead = subprocess.Popen([sys.executable, "-c", "pass"])
-    dead.wait()
     folder = cache_dir() / "dffd"
     folder.mkdir(parents=True)
-    stale = folder / f".{'0' * 40}.partial-{dead.pid}-0.npz"
-    stale.write_bytes(b"half a matrix")
+    stale = dead_runs_partial(folder / f"{'0' * 40}.npz")
     Deformer.build(*_setup())
     assert not stale.exists() and len(list(folder.glob("*.npz"))) == 1

@@ -37,6 +37,7 @@ def test_an_error_while_writing_keeps_the_old_file_and_leaves_no_partial(tmp_pat
 def test_partial_names_differ_within_one_process(tmp_path):
     a, b = files.partial_path(tmp_path / "x.mp4"), files.partial_path(tmp_path / "x.mp4")
     assert a != b and a.suffix == b.suffix == ".mp4" and f"-{os.getpid()}-" in a.name
+    assert files.parse_partial(a.name).pid == os.getpid()
 
 
 def test_fit_outputs_and_fdp_json_get_the_umask_mode(tmp_path):

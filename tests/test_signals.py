@@ -11,6 +11,8 @@ from pathlib import Path
 
 import pytest
 
+from conftest import dead_runs_partial
+
 PROJECT = Path(__file__).resolve().parents[1]
 
 
@@ -82,30 +84,24 @@ def test_a_signal_during_play_leaves_nothing_and_no_ffmpeg(tmp_path, signum, out
             proc.kill()
     assert proc.returncode == 128 + signum, err
     assert err.strip() == f"error: stopped by {signal.Signals(signum).name}"
-    assert list(folder.iterdir()) == [], list(folder.iterdir())
+    assert not (tmp_path / "out").exists()  # nothing left, the folders made for the output neither
     for pid in helpers:  # ffmpeg is gone too
         assert not Path(f"/proc/{pid}").exists() or "Z" in Path(f"/proc/{pid}/stat").read_text().split(")")[1][:3]
 
 
 def test_the_next_run_removes_partials_of_dead_processes_only(tmp_path):
-    from fapplayer.files import check_outputs, partial_path
+    from fapplayer.files import check_outputs, claim_partial, drop_partial
 
-    dead = subprocess.Popen([sys.executable, "-c", "pass"])
-    dead.wait()
-    stale_file = tmp_path / f".out.partial-{dead.pid}-0.mp4"
-    stale_mux = tmp_path / f".out.partial-{dead.pid}-1.mux.mp4"
-    stale_frames = tmp_path / f".frames.partial-{dead.pid}-2"
-    for p in (stale_file, stale_mux):
-        p.write_bytes(b"half a video")
-    stale_frames.mkdir()
+    stale_file = dead_runs_partial(tmp_path / "out.mp4")
+    stale_frames = dead_runs_partial(tmp_path / "frames", folder=True)
     (stale_frames / "00000.png").write_bytes(b"half a frame")
-    live = partial_path(tmp_path / "other.mp4")  # this process's: still being written
-    live.write_bytes(b"in progress")
+    live = claim_partial(tmp_path / "other.mp4")  # this process's: still being written
     unrelated = tmp_path / ".notes.partial-list.txt"
     unrelated.write_text("not ours")
     check_outputs({"-o": tmp_path / "new.mp4"})
     left = sorted(p.name for p in tmp_path.iterdir())
-    assert left == sorted([live.name, unrelated.name])
+    assert left == sorted([live.name, unrelated.name]) and not stale_file.exists()
+    drop_partial(live)
 
 
 @pytest.mark.parametrize("broken", [False, True])

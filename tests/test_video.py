@@ -214,9 +214,8 @@ def test_a_failed_run_leaves_nothing(tmp_path, name):
             w.write(frame(COLOURS[0]))
             w.write(frame(COLOURS[1]))
             raise RuntimeError("render failed")
-    directory = out.parent
     assert not out.exists()
-    assert list(directory.iterdir()) == []
+    assert list(tmp_path.iterdir()) == []  # the folder made for seq/ goes too (issue 28, group 10)
 
 
 def test_frames_of_the_wrong_size_are_refused(tmp_path):

@@ -19,7 +19,7 @@ from collections.abc import Callable
 from multiprocessing.connection import wait
 
 from ..cores import run_on_cores, worker_cores
-from ..files import partials_of
+from ..files import remove_stale_partials_of
 from .worker import Job
 
 #: Times a job is started before a worker death fails it.
@@ -114,8 +114,7 @@ class _Worker:
 
     def remove_partials(self) -> None:
         if self.job is not None:
-            for p in partials_of(self.job.output, self.pid):
-                p.unlink(missing_ok=True)
+            remove_stale_partials_of(self.job.output)  # the dead worker's lock is free, its PID gone
 
 
 class LocalPool:

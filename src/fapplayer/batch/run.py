@@ -8,7 +8,7 @@ from pathlib import Path
 
 from ..cores import usable_core_count
 from ..errors import FapplayerError
-from ..files import partials_of
+from ..files import remove_stale_partials_of
 from ..output.progress import Progress
 from ..stopping import watch
 from .items import BatchItem, check_items
@@ -164,8 +164,7 @@ def render_many(
             status.frames = result.get("frames") if status.status == OK else None
             status.warnings = list(result.get("warnings") or [])
             status.seconds, status.worker, status.attempts = result.get("seconds"), result.get("worker"), job.attempts
-            for p in partials_of(job.output):  # left by an attempt whose worker died
-                p.unlink(missing_ok=True)
+            remove_stale_partials_of(job.output)  # left by an attempt whose worker died
             report.write(statuses, "running")
             bar.update(done_frames, note())
 
@@ -181,8 +180,7 @@ def render_many(
             for job in todo:
                 if statuses[job.index].status == PENDING:
                     statuses[job.index].frames = None
-                    for p in partials_of(job.output):
-                        p.unlink(missing_ok=True)
+                    remove_stale_partials_of(job.output)
             report.write(statuses, state)
             bar.close()
         if state == "interrupted":

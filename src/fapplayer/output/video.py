@@ -10,7 +10,6 @@ from __future__ import annotations
 import os
 import queue
 import re
-import shutil
 import subprocess
 import tempfile
 import threading
@@ -25,7 +24,8 @@ from ..cores import helper_core, run_on_helper_core, start_as_helper, usable_cor
 from ..errors import FapplayerError, OutputError
 from ..options import check_fps
 from ..stopping import raise_if_stopped
-from ..files import check_writable, partial_path, pattern_number, write_failure
+from ..files import check_writable, claim_partial, commit_partial, drop_partial, make_parents, pattern_number, remove_made, write_failure
+from ..stopping import dies_with_parent
 
 QUEUE_FRAMES = 4  # enough to ride over an encoder hiccup, small enough to stay in cache
 # veryfast with the cheapest sub-pixel refinement and diamond motion search: encoding shares the
@@ -77,7 +77,8 @@ def audio_duration(path: str | os.PathLike) -> float:
         return frames / float(rate)
     from imageio_ffmpeg import get_ffmpeg_exe
 
-    proc = subprocess.run([get_ffmpeg_exe(), "-hide_banner", "-i", str(p)], capture_output=True, text=True)
+    proc = subprocess.run([get_ffmpeg_exe(), "-hide_banner", "-i", str(p)], capture_output=True, text=True,
+                          preexec_fn=dies_with_parent())
     m = re.search(r"Duration: (\d+):(\d+):(\d+(?:\.\d+)?)", proc.stderr)
     if not m or "Audio:" not in proc.stderr:
         raise OutputError("not a readable audio file (expected a WAV with an audio stream)", p)
@@ -113,8 +114,15 @@ class FrameWriter:
         self._queue: queue.Queue = queue.Queue(maxsize=QUEUE_FRAMES)
         self._error: BaseException | None = None
         self._closed = False
+        self._aborted = threading.Event()
         check_writable(self.path)  # before any frame is made: a GIF would otherwise fail at the very end
-        self._start()
+        self._made = make_parents(self.path)  # removed again if the writer fails
+        try:
+            self._start()
+        except BaseException:
+            self._discard()
+            remove_made(self._made)
+            raise
         self._thread = threading.Thread(target=self._run, name=f"writer:{self.path.name}", daemon=True)
         self._thread.start()
 
@@ -142,12 +150,22 @@ class FrameWriter:
     def _discard(self) -> None:
         """Remove everything temporary."""
 
+    def _end_encoder(self) -> None:
+        """Kill the encoder process, if any, so that nothing waits on it (abort)."""
+
     # -- common -------------------------------------------------------------------------------
     def _run(self) -> None:
         run_on_helper_core()  # see fapplayer/cores.py
         while True:
-            item = self._queue.get()
-            if item is None:
+            try:
+                # Polled, not only signalled: `abort` must end this thread even when a stop
+                # signal, raised at a random point of the producer, lost a queue notification.
+                item = self._queue.get(timeout=0.1)
+            except queue.Empty:
+                if self._aborted.is_set():
+                    return
+                continue
+            if item is None or self._aborted.is_set():
                 return
             if self._error is not None:
                 continue  # drain so the producer never blocks after a failure
@@ -208,19 +226,23 @@ class FrameWriter:
             self._finish()
         except BaseException as exc:
             self._discard()
+            remove_made(self._made)
             if isinstance(exc, OSError) and not isinstance(exc, FapplayerError):
                 raise write_failure(exc, self.path) from None
             raise
         return self.path
 
     def abort(self) -> None:
-        """Stop and leave nothing behind."""
+        """Stop and leave nothing behind (without waiting on the queue or on the encoder: see `_run`)."""
         if self._closed:
             return
         self._closed = True
         self._error = self._error or _Abort()
-        self._stop_thread()
+        self._aborted.set()
+        self._end_encoder()  # a write blocked on ffmpeg's pipe fails at once
+        self._thread.join(timeout=5.0)
         self._discard()
+        remove_made(self._made)
 
     def __enter__(self) -> "FrameWriter":
         return self
@@ -255,7 +277,8 @@ class Mp4Writer(FrameWriter):
 
         from .yuv import COLOR_TAGS, Yuv420  # compiled code (numba): loaded when a video is written
 
-        self._tmp = partial_path(self.path)
+        self._tmp = claim_partial(self.path, exclusive=True)
+        self._muxed = None
         rate = Fraction(self.fps).limit_denominator(1001)
         # Frames arrive as yuv420p (converted in the writer's thread, see yuv.py): ffmpeg only encodes.
         self._yuv = Yuv420(self.size)
@@ -268,7 +291,8 @@ class Mp4Writer(FrameWriter):
         # ffmpeg runs niced and on the helpers' core (cores.py): on a CPU-only machine it shares
         # the cores with the software rasteriser, and should fill the gaps in its work rather
         # than slow it down.
-        self._ffmpeg = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=self._stderr)
+        self._ffmpeg = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=self._stderr,
+                                        preexec_fn=dies_with_parent())
         start_as_helper(self._ffmpeg.pid)
 
     def _encode(self, frame, repeat) -> None:
@@ -293,7 +317,8 @@ class Mp4Writer(FrameWriter):
         self._stderr.close()
         if self.audio is not None:
             self._mux_audio()
-        os.replace(self._tmp, self.path)
+        else:
+            commit_partial(self._tmp, self.path)
 
     def _mux_audio(self) -> None:
         """Add the sound track as AAC, cut or padded with silence to the video's exact length.
@@ -307,30 +332,32 @@ class Mp4Writer(FrameWriter):
         message = audio_warning(self.audio_seconds, video_seconds, self.fps)
         if message:
             self.warnings.append(message)
-        muxed = self._tmp.with_name(self._tmp.stem + ".mux" + self._tmp.suffix)
+        self._muxed = muxed = claim_partial(self.path)
         cmd = [get_ffmpeg_exe(), "-y", "-v", "error", "-i", str(self._tmp), "-i", str(self.audio),
                "-map", "0:v:0", "-map", "1:a:0", "-c:v", "copy", "-c:a", "aac", "-b:a", "160k",
                "-af", "apad", "-t", f"{video_seconds:.6f}", "-movflags", "+faststart", str(muxed)]
-        try:
-            proc = subprocess.run(cmd, capture_output=True, text=True)
-            if proc.returncode != 0 or not muxed.is_file():
-                last = (proc.stderr.strip().splitlines() or ["no message"])[-1]
-                # The output is what failed to be written (a full disk, most often); ffmpeg's own
-                # line says which file it could not use.
-                raise OutputError(f"ffmpeg could not add the sound track {self.audio}: {last}", self.path)
-            os.replace(muxed, self._tmp)
-        finally:
-            muxed.unlink(missing_ok=True)
+        proc = subprocess.run(cmd, capture_output=True, text=True, preexec_fn=dies_with_parent())
+        if proc.returncode != 0 or not muxed.is_file() or muxed.stat().st_size == 0:
+            last = (proc.stderr.strip().splitlines() or ["no message"])[-1]
+            # The output is what failed to be written (a full disk, most often); ffmpeg's own
+            # line says which file it could not use.
+            raise OutputError(f"ffmpeg could not add the sound track {self.audio}: {last}", self.path)
+        commit_partial(muxed, self.path)
+        drop_partial(self._tmp)
 
-    def _discard(self) -> None:
+    def _end_encoder(self) -> None:
         proc = getattr(self, "_ffmpeg", None)
         if proc is not None and proc.poll() is None:
             proc.kill()
             proc.wait()
+
+    def _discard(self) -> None:
+        self._end_encoder()
         if getattr(self, "_stderr", None) is not None:
             self._stderr.close()
-        if getattr(self, "_tmp", None) is not None:
-            self._tmp.unlink(missing_ok=True)
+        for tmp in (getattr(self, "_tmp", None), getattr(self, "_muxed", None)):
+            if tmp is not None:
+                drop_partial(tmp)
 
 
 class PngSequenceWriter(FrameWriter):
@@ -347,8 +374,7 @@ class PngSequenceWriter(FrameWriter):
             self.pattern % 0
         except (TypeError, ValueError):
             raise OutputError("the PNG pattern must contain one %d field (e.g. %05d.png)", self.path) from None
-        self._tmpdir = partial_path(self.path.parent / "frames")  # .frames.partial-PID-N
-        self._tmpdir.mkdir()
+        self._tmpdir = claim_partial(self.path.parent / "frames", folder=True)  # .frames.partial-...
         self._index = 0
 
     def _encode(self, frame, repeat) -> None:
@@ -364,7 +390,7 @@ class PngSequenceWriter(FrameWriter):
         for k in range(self._index):
             name = self.pattern % k
             os.replace(self._tmpdir / name, self.path.parent / name)
-        self._tmpdir.rmdir()
+        drop_partial(self._tmpdir)
         numbers = ((e, pattern_number(self.pattern, e.name)) for e in os.scandir(self.path.parent))
         stale = [e for e, k in numbers if k is not None and k >= self._index and e.is_file(follow_symlinks=False)]
         for entry in stale:
@@ -375,7 +401,7 @@ class PngSequenceWriter(FrameWriter):
 
     def _discard(self) -> None:
         if getattr(self, "_tmpdir", None) is not None:
-            shutil.rmtree(self._tmpdir, ignore_errors=True)
+            drop_partial(self._tmpdir)
 
 
 class GifWriter(FrameWriter):
@@ -384,7 +410,7 @@ class GifWriter(FrameWriter):
     def _start(self) -> None:
         self._frames: list = []
         self._durations: list[int] = []
-        self._tmp = partial_path(self.path)
+        self._tmp = claim_partial(self.path, exclusive=True)
 
     def _encode(self, frame, repeat) -> None:
         from PIL import Image
@@ -399,11 +425,11 @@ class GifWriter(FrameWriter):
         durations = np.diff(np.concatenate([[0], ends])).clip(min=10).tolist()
         first, rest = self._frames[0], self._frames[1:]
         first.save(self._tmp, format="GIF", save_all=True, append_images=rest, duration=durations, loop=0, disposal=1)
-        os.replace(self._tmp, self.path)
+        commit_partial(self._tmp, self.path)
 
     def _discard(self) -> None:
         if getattr(self, "_tmp", None) is not None:
-            self._tmp.unlink(missing_ok=True)
+            drop_partial(self._tmp)
 
 
 def open_writer(path, size: tuple[int, int], fps: float, *, audio=None) -> FrameWriter:

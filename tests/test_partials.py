@@ -1,0 +1,137 @@
+"""Partial files: a run removes only what is provably ours and provably dead (issue 28, group 2).
+
+A partial's name carries its writer's PID space (host, boot, PID namespace) and a checked
+random token, and its writer holds a lock on it while alive (files.py). A user's file shaped
+like one, or a live run's partial in another container or on another host, is never removed.
+"""
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from fapplayer.cli import main
+
+from conftest import dead_runs_partial, source_env
+
+STREAMS = Path(__file__).resolve().parents[1] / "streams"
+
+#: A writer of a partial in another PID space: the name says a PID that is dead here, the space
+#: is not ours; it holds its partial (and its lock) until told to stop.
+FOREIGN_WRITER = r"""
+import os, sys
+from pathlib import Path
+from fapplayer import files
+dead = int(sys.argv[2])
+if hasattr(files, "_space"):
+    files._space[:] = ["0badf00d"]      # another host or container
+real_getpid = os.getpid
+os.getpid = lambda: dead                 # its PID, meaningless here
+claim = getattr(files, "claim_partial", None)
+if claim is not None:
+    tmp = claim(Path(sys.argv[1]))
+else:                                    # the code before issue 28
+    tmp = files.partial_path(Path(sys.argv[1]))
+    tmp.write_bytes(b"")
+os.getpid = real_getpid
+with open(tmp, "ab") as fh:
+    fh.write(b"a live video being written")
+print(tmp, flush=True)
+sys.stdin.read()                         # alive until the test closes its stdin
+"""
+
+
+def _dead_pid() -> int:
+    p = subprocess.Popen([sys.executable, "-c", "pass"])
+    p.wait()
+    return p.pid
+
+
+def _play_into(folder: Path, capsys) -> None:
+    assert main(["play", str(STREAMS / "expressions.fap"), "-o", str(folder / "new.gif"), "--size", "32x24",
+                 "--quiet", "--fps", "2"]) == 0, capsys.readouterr().err
+
+
+def test_files_shaped_like_partials_are_the_users_and_stay(tmp_path, capsys):
+    user = [".notes.partial-2023-12", ".thesis.partial-1999-2.docx", ".cache.partial-2024-1",
+            ".out.partial-1-0.mp4", ".out.partial-0badf00d-99999999-0123456789abcdef.mp4"]  # a wrong check
+    for name in user:
+        (tmp_path / name).write_text("the user's own")
+    _play_into(tmp_path, capsys)
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(user + ["new.gif"])
+
+
+def test_a_live_partial_of_another_pid_space_stays(tmp_path, capsys):
+    """A run in another container or on another host: its PID is not alive here, yet it is."""
+    writer = subprocess.Popen([sys.executable, "-c", FOREIGN_WRITER, str(tmp_path / "out.mp4"), str(_dead_pid())],
+                              env=source_env(), stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    try:
+        live = Path(writer.stdout.readline().strip())
+        assert live.is_file()
+        _play_into(tmp_path, capsys)
+        assert live.is_file(), "a live run's partial was removed"
+    finally:
+        writer.stdin.close()
+        writer.wait()
+
+
+def test_a_dead_partial_of_another_pid_space_waits_until_stale(tmp_path, capsys, monkeypatch):
+    from fapplayer import files
+
+    writer = subprocess.Popen([sys.executable, "-c", FOREIGN_WRITER, str(tmp_path / "out.mp4"), str(_dead_pid())],
+                              env=source_env(), stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    foreign = Path(writer.stdout.readline().strip())
+    writer.stdin.close()
+    writer.wait()  # dead now, its lock released: but another host's run may have lost its lock (NFS)
+    assert files.remove_stale_partials(tmp_path) == [] and foreign.exists()
+    old = time.time() - files.STALE_SECONDS - 60
+    os.utime(foreign, (old, old))
+    assert files.remove_stale_partials(tmp_path) == [foreign]
+
+
+def test_dead_partials_of_this_pid_space_go_with_the_next_run(tmp_path, capsys):
+    stale = [dead_runs_partial(tmp_path / "out.mp4"), dead_runs_partial(tmp_path / "frames", folder=True)]
+    assert all(p.exists() for p in stale)
+    _play_into(tmp_path, capsys)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["new.gif"]
+
+
+def test_a_partial_is_locked_while_written_and_named_for_its_writer(tmp_path):
+    import fcntl
+
+    from fapplayer import files
+
+    tmp = files.claim_partial(tmp_path / "x.mp4")
+    name = files.parse_partial(tmp.name)
+    assert name is not None and name.pid == os.getpid() and name.space == files.pid_space() and tmp.suffix == ".mp4"
+    fd = os.open(tmp, os.O_RDONLY)
+    try:
+        with pytest.raises(BlockingIOError):
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    finally:
+        os.close(fd)
+    files.drop_partial(tmp)
+    assert list(tmp_path.iterdir()) == [] and files.own_partials() == []
+
+
+def test_one_writer_a_file(tmp_path):
+    """Two runs writing one output at once (two batches whose folders nest): the later one is refused."""
+    from fapplayer import files
+    from fapplayer.errors import OutputError
+
+    writer = subprocess.Popen([sys.executable, "-c", FOREIGN_WRITER, str(tmp_path / "out.mp4"), str(_dead_pid())],
+                              env=source_env(), stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    try:
+        writer.stdout.readline()
+        with pytest.raises(OutputError, match="another run is writing this file now"):
+            files.claim_partial(tmp_path / "out.mp4", exclusive=True)
+        mine = files.claim_partial(tmp_path / "other.mp4", exclusive=True)
+        files.drop_partial(mine)
+    finally:
+        writer.stdin.close()
+        writer.wait()
+    files.drop_partial(files.claim_partial(tmp_path / "out.mp4", exclusive=True))  # free once it is gone
