@@ -12,7 +12,6 @@ from __future__ import annotations
 import multiprocessing
 import os
 import signal
-import sys
 import time
 from collections import OrderedDict, deque
 from collections.abc import Callable
@@ -20,8 +19,11 @@ from multiprocessing.connection import wait
 
 from ..cores import run_on_cores, worker_cores
 from ..files import remove_stale_partials_of
+from ..stopping import die_with_parent
 from .worker import Job
 
+#: The name of a worker process (multiprocessing gives it to the spawned process as it starts).
+WORKER_NAME = "fapplayer-batch-worker"
 #: Times a job is started before a worker death fails it.
 ATTEMPTS = 2
 #: Seconds a stopped worker gets to clean up (its writer removes its partial file) before it is
@@ -29,37 +31,25 @@ ATTEMPTS = 2
 STOP_AGAIN, STOP_GRACE = 1.0, 10.0
 
 
-def _stop_here(signum, frame):
-    raise KeyboardInterrupt
+def _stop_now(signum, frame) -> None:
+    """A stop in a worker: its partial files go and the process ends at once (stopping.hard_stop).
+
+    Not unwound: an exception raised at a random point of the worker (inside a queue's lock, a
+    C library's callback) could leave it hung, the parent waiting on it. Its ffmpeg dies with it
+    (stopping.dies_with_parent); nothing else of a worker outlives a job.
+    """
+    from ..stopping import hard_stop
+
+    hard_stop(signum)
 
 
-def _die_with_parent() -> None:
-    """Ask Linux to send this process SIGTERM when its parent dies (nothing elsewhere)."""
-    try:
-        import ctypes
-
-        libc = ctypes.CDLL(None, use_errno=True)
-        libc.prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
-    except (OSError, AttributeError):
-        pass
-
-
-def _quiet_unraisable(info) -> None:
-    # A stop that lands in an at-fork handler (while ffmpeg starts) is swallowed there, with a
-    # traceback on stderr; the parent signals again, so the traceback is only noise.
-    if info.exc_type is not None and issubclass(info.exc_type, KeyboardInterrupt):
-        return
-    sys.__unraisablehook__(info)
-
-
-def worker_main(conn, threads: int | None, cores: set[int] | None) -> None:
-    """A pool worker's life: jobs in, statuses out, until told to stop (None) or interrupted."""
+def worker_main(conn, threads: int | None, cores: set[int] | None, parent: int | None = None) -> None:
+    """A pool worker's life: jobs in, statuses out, until told to stop (None) or signalled."""
+    die_with_parent(os.getppid() if parent is None else parent, signal.SIGKILL)  # whatever kills the parent
     run_on_cores(cores)  # before any thread starts: Mesa's and ffmpeg follow it
     os.setpgrp()
-    _die_with_parent()
-    sys.unraisablehook = _quiet_unraisable
     for sig in (signal.SIGTERM, signal.SIGHUP, signal.SIGINT):
-        signal.signal(sig, _stop_here)
+        signal.signal(sig, _stop_now)
     from .worker import prepare_process, render_job
 
     prepare_process(threads)
@@ -69,20 +59,16 @@ def worker_main(conn, threads: int | None, cores: set[int] | None) -> None:
             if job is None:
                 return
             conn.send((job.index, render_job(job)))
-    except (KeyboardInterrupt, EOFError, BrokenPipeError):
+    except (EOFError, BrokenPipeError):
         return
-    finally:
-        # Past this point nothing of ours is half-written: a further signal may end the process.
-        for sig in (signal.SIGTERM, signal.SIGHUP, signal.SIGINT):
-            signal.signal(sig, signal.SIG_DFL)
 
 
 class _Worker:
     def __init__(self, context, threads: int | None, cores: set[int] | None):
         self.cores = cores
         self.conn, child = context.Pipe()
-        self.process = context.Process(target=worker_main, args=(child, threads, cores),
-                                       name="fapplayer-batch-worker")
+        self.process = context.Process(target=worker_main, args=(child, threads, cores, os.getpid()),
+                                       name=WORKER_NAME)
         self.process.start()
         child.close()
         self.job: Job | None = None

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import os
+import signal
 from collections.abc import Sequence
 from contextlib import contextmanager
 from pathlib import Path
@@ -10,7 +11,7 @@ from ..cores import usable_core_count
 from ..errors import FapplayerError
 from ..files import remove_stale_partials_of
 from ..output.progress import Progress
-from ..stopping import watch
+from ..stopping import stopped_by, watch
 from .items import BatchItem, check_items
 from .report import FAILED, OK, PENDING, REPORT_NAME, SKIPPED, BatchReport, ItemStatus, is_complete, item_settings, read_report
 from .worker import Job
@@ -21,11 +22,12 @@ DEFAULT_THREADS = 2
 
 
 class BatchInterrupted(KeyboardInterrupt):
-    """Ctrl-C (or SIGTERM/SIGHUP) stopped a batch; `statuses` says what was done."""
+    """Ctrl-C (or SIGTERM/SIGHUP) stopped a batch; `statuses` says what was done, `signum` which signal."""
 
-    def __init__(self, statuses: list[ItemStatus]):
+    def __init__(self, statuses: list[ItemStatus], signum: int = signal.SIGINT):
         super().__init__("interrupted")
         self.statuses = statuses
+        self.signum = signum
 
 
 def choose_split(cores: int | None = None, jobs: int | None = None, threads: int | None = None) -> tuple[int, int]:
@@ -184,7 +186,7 @@ def render_many(
             report.write(statuses, state)
             bar.close()
         if state == "interrupted":
-            raise BatchInterrupted(statuses) from None
+            raise BatchInterrupted(statuses, stopped_by() or signal.SIGINT) from None
     return statuses
 
 

@@ -35,17 +35,49 @@ def _report_stop(signum: int) -> int:
     return 128 + signum
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Run the command line; returns the exit code (2 for bad input, 128 + N after signal N)."""
+#: Seconds from a stop signal to the end of the process, however busy its main thread is (stopping.py).
+STOP_DEADLINE = 0.8
+#: A batch stops its workers (each ends at once) and writes its report first.
+STOP_DEADLINES = {"batch": 5.0}
+
+
+def _quiet_stops(info) -> None:
+    """A stop that lands in a finaliser or a C library's callback is the stop, not a bug: no traceback."""
+    if info.exc_type is not None and issubclass(info.exc_type, KeyboardInterrupt):
+        return
+    sys.__unraisablehook__(info)
+
+
+def main(argv: Sequence[str] | None = None, *, program: bool | None = None) -> int:
+    """Run the command line; returns the exit code (2 for bad input, 128 + N after signal N).
+
+    `program` (default: when `argv` is None, as the `fapplayer` command runs it) gives a stop its
+    deadline: the process ends within STOP_DEADLINE seconds of the signal, whatever it was doing.
+    """
+    from ..stopping import STOP_SIGNALS, hard_stop
+
+    program = argv is None if program is None else program
+    code = _main(argv, program)
+    if program and code - 128 in STOP_SIGNALS:
+        # Stopped, and said so: end now rather than in the interpreter's shut-down (GL teardown,
+        # joins), which nothing bounds; the partial files are already gone.
+        hard_stop(code - 128)
+    return code
+
+
+def _main(argv: Sequence[str] | None, program: bool) -> int:
     import warnings
 
     from ..stopping import Stopped, stopped_by, watch
 
-    with watch():
-        try:
-            from .parser import build_parser, command_of
+    from .parser import build_parser, command_of
 
-            argv = sys.argv[1:] if argv is None else list(argv)
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if program:
+        sys.unraisablehook = _quiet_stops
+    deadline = STOP_DEADLINES.get(command_of(argv), STOP_DEADLINE) if program else None
+    with watch(deadline=deadline, report=_report_stop):
+        try:
             args = build_parser(command_of(argv)).parse_args(argv)
             with warnings.catch_warnings():
                 warnings.showwarning = _show_warning

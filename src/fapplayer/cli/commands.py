@@ -83,7 +83,7 @@ def batch(args: argparse.Namespace) -> int:
         done = sum(1 for s in stop.statuses if s.status != "pending")
         print(f"interrupted: {done} of {len(stop.statuses)} items done, no partial file left; run the same "
               f"command again to render the rest (see {os.path.join(args.output, batch.REPORT_NAME)})", file=sys.stderr)
-        return 130
+        return 128 + stop.signum
     counts = {k: sum(1 for s in statuses if s.status == k) for k in ("ok", "failed", "skipped")}
     for s in statuses:
         if s.status == "failed":

@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 from typing import BinaryIO
 
 from ..errors import SpeechError
+from ..stopping import deferred, stopped_by
 from .phones import Phone
 
 LIBRARY = "libespeak-ng.so.1"
@@ -231,6 +232,10 @@ def _run(lib: ctypes.CDLL, data: bytes, text: str, writer) -> tuple[list, list, 
     failure: list[BaseException] = []
 
     def callback(samples, n, event_list) -> int:
+        # A stop signal is only recorded while eSpeak NG runs (stopping.deferred): an exception
+        # raised in a ctypes callback is lost, with a traceback. Returning 1 ends the synthesis.
+        if stopped_by() is not None:
+            return 1
         try:
             if samples and n > 0:
                 if writer is not None:
@@ -255,7 +260,8 @@ def _run(lib: ctypes.CDLL, data: bytes, text: str, writer) -> tuple[list, list, 
 
     c_callback = _SynthCallback(callback)  # kept alive for the whole call
     lib.espeak_SetSynthCallback(c_callback)
-    status = lib.espeak_Synth(data, len(data) + 1, 0, _POS_CHARACTER, 0, _CHARS_UTF8, None, None)
+    with deferred():  # a stop is raised when eSpeak NG has returned
+        status = lib.espeak_Synth(data, len(data) + 1, 0, _POS_CHARACTER, 0, _CHARS_UTF8, None, None)
     if failure:
         raise failure[0]
     if status != _EE_OK:
