@@ -156,7 +156,7 @@ def test_json_errors_name_file_and_item(tmp_path, doc, message):
 
 def test_missing_files(tmp_path):
     obj = write_obj(tmp_path / "f.obj", POINTS)
-    with pytest.raises(FaceFormatError, match="FDP file not found"):
+    with pytest.raises(FaceFormatError, match="nope.fdp: no such file"):
         load_face(obj, tmp_path / "nope.fdp")
     with pytest.raises(FaceFormatError, match="face model not found"):
         load_face(tmp_path / "nope.obj")

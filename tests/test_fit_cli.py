@@ -88,7 +88,7 @@ def test_fit_the_built_in_head(tmp_path):
     ([], "either TARGETS.json or --front PHOTO"),
     (["--side", "a.png"], "--side needs --front"),
     (["--front", "a.png"], "photo not found"),
-    (["nope.json"], "cannot read the targets file"),
+    (["nope.json"], "nope.json: no such file"),
 ])
 def test_fit_errors_are_one_line(tmp_path, capsys, extra, message):
     assert main(["fit", "-o", str(tmp_path / "x.glb"), *extra]) == 2

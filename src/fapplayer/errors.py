@@ -5,6 +5,7 @@ built-in it matches, so that callers who know only Python's exceptions can catch
 """
 from __future__ import annotations
 
+import os
 from os import PathLike
 
 
@@ -68,14 +69,64 @@ class PhoneFormatError(FapplayerError, ValueError):
     """A phoneme timing file (MBROLA .pho, Praat TextGrid) that cannot be read."""
 
 
-def read_input(path: str | PathLike, error: type[FapplayerError], kind: str) -> bytes:
-    """The bytes of an input file; a missing file, a folder or a failed read raised as `error` (`kind`: what the file should be)."""
+#: The largest input file a reader takes unless it says otherwise (bytes): past it, refused unread.
+MAX_INPUT_BYTES = 1 << 30
+
+
+def _size_text(n: int) -> str:
+    return f"{n / (1 << 20):.0f} MiB" if n >= 1 << 20 else f"{n:,} bytes"
+
+
+def check_input(path: str | PathLike, error: type[FapplayerError], kind: str, limit: int = MAX_INPUT_BYTES) -> int:
+    """Refuse an input that is missing, not a regular file (a device, a pipe: /dev/zero never ends) or
+    larger than `limit` bytes, before anything reads it; its size."""
+    import stat
+
     try:
-        with open(path, "rb") as fh:
-            return fh.read()
+        st = os.stat(path)
+    except FileNotFoundError:
+        raise error("no such file", path) from None
+    except OSError as exc:
+        raise error(f"cannot read the file: {exc.strerror or exc}", path) from None
+    if stat.S_ISDIR(st.st_mode):
+        raise error(f"is a directory, not {kind}", path)
+    if not stat.S_ISREG(st.st_mode):
+        raise error(f"is not a regular file (a device, a pipe or a socket), not {kind}", path)
+    if st.st_size > limit:
+        raise error(f"too large for {kind}: {_size_text(st.st_size)} (at most {_size_text(limit)})", path)
+    return st.st_size
+
+
+def read_input(path: str | PathLike, error: type[FapplayerError], kind: str, limit: int = MAX_INPUT_BYTES) -> bytes:
+    """The bytes of an input file, the one bounded reader: a missing file, a folder, anything but a
+    regular file, a file over `limit` bytes or a failed read raised as `error` (`kind`: what the file should be)."""
+    import stat
+
+    try:
+        # Non-blocking: opening a FIFO for reading would wait for a writer; it is refused below.
+        fd = os.open(path, os.O_RDONLY | os.O_CLOEXEC | os.O_NONBLOCK)
     except FileNotFoundError:
         raise error("no such file", path) from None
     except IsADirectoryError:
         raise error(f"is a directory, not {kind}", path) from None
     except OSError as exc:
         raise error(f"cannot read the file: {exc.strerror or exc}", path) from None
+    try:
+        st = os.fstat(fd)
+        if stat.S_ISDIR(st.st_mode):
+            raise error(f"is a directory, not {kind}", path)
+        if not stat.S_ISREG(st.st_mode):
+            raise error(f"is not a regular file (a device, a pipe or a socket), not {kind}", path)
+        if st.st_size > limit:
+            raise error(f"too large for {kind}: {_size_text(st.st_size)} (at most {_size_text(limit)})", path)
+        with os.fdopen(fd, "rb", closefd=False) as fh:
+            data = fh.read(limit + 1)  # a file that grows while read is still bounded
+        if len(data) > limit:
+            raise error(f"too large for {kind}: over {_size_text(limit)}", path)
+        return data
+    except OSError as exc:
+        if isinstance(exc, FapplayerError):
+            raise
+        raise error(f"cannot read the file: {exc.strerror or exc}", path) from None
+    finally:
+        os.close(fd)

@@ -11,7 +11,7 @@ import sys
 
 from ..errors import FaceFormatError, FapplayerError
 from ..options import check_fps, parse_color, parse_size, parse_values
-from .args import batch_items, face_from_args, face_inputs, parse_expression
+from .args import batch_items, face_from_args, face_inputs, loaded_face_inputs, parse_expression
 
 
 def info(args: argparse.Namespace) -> int:
@@ -58,6 +58,7 @@ def play(args: argparse.Namespace) -> int:
                                         **face_inputs(args.face, args.fdp)})
     size, background = parse_size(args.size), parse_color(args.background)
     face = face_from_args(args.face, args.fdp)
+    check_outputs({"-o": args.output}, loaded_face_inputs(face))  # its MTL, textures, buffers too
     result = player.play(args.stream, args.output, face=face, audio=args.audio, size=size, view=args.view,
                          background=background, backend=args.backend, fps=args.fps,
                          progress=False if args.quiet else None, max_seconds=args.max_seconds)
@@ -105,6 +106,7 @@ def sheet(args: argparse.Namespace) -> int:
 
     check_outputs({"-o": args.output}, {"--stream": args.stream, **face_inputs(args.face, args.fdp)})
     face = face_from_args(args.face, args.fdp)
+    check_outputs({"-o": args.output}, loaded_face_inputs(face))
     if args.fap is not None:
         cells = sheet.sweep_cells(args.fap, parse_values(args.values or "0,256,512,1024"))
         title = f"FAP {args.fap} sweep"
@@ -182,6 +184,7 @@ def fit(args: argparse.Namespace) -> int:
     if (args.targets is None) == (args.front is None):
         raise FapplayerError("give either TARGETS.json or --front PHOTO (and --side PHOTO), not both")
     face = load_face(args.face, args.fdp) if args.face else default_face()
+    check_outputs({**outputs, **found_files}, loaded_face_inputs(face))
     notes = list(face.warnings)
     # The built-in head has identity modes: the fit finds the person's shape before DFFD.
     modes = None
@@ -278,36 +281,42 @@ def _fp_order(fp: str) -> tuple[int, int]:
 
 def say(args: argparse.Namespace) -> int:
     """fapplayer say TEXT -o OUT.mp4."""
-    import tempfile
     from contextlib import ExitStack
     from pathlib import Path
 
     from .. import speech
-    from ..files import atomic_path, check_outputs
+    from ..files import atomic_path, check_outputs, claim_partial, drop_partial, is_pattern
     from ..output.video import output_kind
     from ..play.player import play
-    from ..stream import write_fap
+    from ..speech.espeak import check_voice
+    from ..stream.writer import format_fap
 
-    text = sys.stdin.read() if args.text == "-" else args.text
-    check_outputs({"-o": args.output, "--fap": args.fap, "--wav": args.wav}, face_inputs(args.face, args.fdp))
+    outputs = {"-o": args.output, "--fap": args.fap, "--wav": args.wav}
+    check_outputs(outputs, face_inputs(args.face, args.fdp))
+    text = read_text_argument(args.text)
     muxed = output_kind(args.output) == "mp4"  # GIFs and PNG frames carry no sound (keep it with --wav)
     expression = parse_expression(args.expression) if args.expression else None
     size, background = parse_size(args.size), parse_color(args.background)
     check_fps(args.fps, "--fps")
+    check_voice(args.voice)  # before the library sees it: it opens any path as a voice file
+    face = face_from_args(args.face, args.fdp)
+    check_outputs(outputs, loaded_face_inputs(face))  # its MTL, textures, buffers too
+    output = Path(args.output)
     with ExitStack() as keep:
-        # --wav is renamed into place only when the video is done; otherwise it is a temporary file.
+        # One transaction: --wav and --fap are written to partial names first and moved into
+        # place just after the video, so that a failure leaves none of the three.
         if args.wav:
             wav = keep.enter_context(atomic_path(args.wav))
-        else:
-            wav = Path(keep.enter_context(tempfile.TemporaryDirectory(prefix="fapplayer-say-"))) / "speech.wav"
-        # Speech first: it is quick, and a bad text or voice should not wait for the face.
+        else:  # the speech for the video alone: a partial beside it, gone with it (and after a kill)
+            wav = claim_partial((output.parent / "speech.wav") if is_pattern(output) else output.with_suffix(".wav"))
+            keep.callback(drop_partial, wav)
         stream, spoken = speech.text_stream(text, wav, voice=args.voice, rate=args.rate, fps=args.fps,
                                             expression=expression)
-        face = face_from_args(args.face, args.fdp)
+        if args.fap:
+            fap = keep.enter_context(atomic_path(args.fap))
+            fap.write_text(format_fap(stream), encoding="utf-8", newline="\n")
         result = play(stream, args.output, face=face, audio=wav if muxed else None, size=size, view=args.view,
                       background=background, backend=args.backend, progress=False if args.quiet else None)
-        if args.fap:
-            write_fap(stream, args.fap)
     for message in result.warnings:
         print(f"warning: {message}", file=sys.stderr)
     if not args.quiet:
@@ -315,6 +324,28 @@ def say(args: argparse.Namespace) -> int:
         print(f"wrote {result.output}{kept}: {spoken.duration:.2f} s of speech ({spoken.language}, "
               f"{len(spoken.phones)} phones), {result.frames_written} frames at {result.fps:g} fps", file=sys.stderr)
     return 0
+
+
+def read_text_argument(text: str) -> str:
+    """The text to say: the argument, or standard input for "-" (UTF-8, or UTF-16 with its BOM); bad bytes are one error."""
+    from ..errors import SpeechError
+
+    where = "the text"
+    if text == "-":
+        data = sys.stdin.buffer.read()
+        where = "standard input"
+        encoding = "utf-16" if data.startswith((b"\xff\xfe", b"\xfe\xff")) else "utf-8-sig"
+        try:
+            return data.decode(encoding)
+        except UnicodeDecodeError as exc:
+            line = data.count(b"\n", 0, exc.start) + 1
+            raise SpeechError(f"expected UTF-8 text (or UTF-16 with a byte-order mark), found byte "
+                              f"0x{data[exc.start]:02x} at byte {exc.start + 1}", "<stdin>", line) from None
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError as exc:  # bytes that were not UTF-8 reach argv as lone surrogates
+        raise SpeechError(f"{where} is not UTF-8: byte {exc.start + 1} of it cannot be read") from None
+    return text
 
 
 def visemes(args: argparse.Namespace) -> int:

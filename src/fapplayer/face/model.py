@@ -105,6 +105,12 @@ class FaceModel:
     fapu: Fapu  # the units animation uses
     fapu_source: str = "measured"  # "measured" from the feature points, or "file"
     warnings: list[str] = field(default_factory=list)
+    # The files it was loaded from, as (what, path): the mesh, its FDP, material libraries,
+    # textures, buffers (face.io.load_face fills it); and the files loading looked for and did
+    # not find (an FDP beside the mesh, a missing texture). A command's inputs: no output may be
+    # one of them; and what a batch's resume compares, so that an edited texture renders again.
+    sources: list = field(default_factory=list)
+    absent: list = field(default_factory=list)
 
     def feature_point(self, fp_id: str) -> np.ndarray:
         """Neutral position of feature point `fp_id` ("3.5")."""

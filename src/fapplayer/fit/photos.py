@@ -64,16 +64,9 @@ def read_landmarks(path: str | Path) -> dict[str, np.ndarray]:
 
 def read_photo(path: str | Path):
     """A photo as an RGB PIL image (a missing or unreadable file is an error)."""
-    from PIL import Image, UnidentifiedImageError
+    from ..images import open_image
 
-    path = Path(path)
-    try:
-        with Image.open(path) as im:
-            return im.convert("RGB")
-    except FileNotFoundError:
-        raise FaceFormatError("photo not found", path) from None
-    except (OSError, UnidentifiedImageError, ValueError) as exc:
-        raise FaceFormatError(f"photo cannot be read ({exc})", path) from None
+    return open_image(Path(path), "photo", FaceFormatError).convert("RGB")  # bounded before decoding
 
 
 def mirror_partners(face: FaceModel) -> dict[str, str]:

@@ -139,8 +139,8 @@ def play(
     from ..animate import Animator
 
     t_start = time.perf_counter()
-    check_outputs({"the output": output}, {"the stream": stream if isinstance(stream, (str, os.PathLike)) else None,
-                                            "the audio": audio})
+    inputs = {"the stream": stream if isinstance(stream, (str, os.PathLike)) else None, "the audio": audio}
+    check_outputs({"the output": output}, inputs)
     stream = as_stream(stream)
     if animator is not None:
         if face is not None and animator.face is not face:
@@ -148,6 +148,7 @@ def play(
         face = animator.face
     if face is None:
         face = renderer.face if renderer is not None else default_face()
+    check_outputs({"the output": output}, {**inputs, **{f"the face's {w}": p for w, p in face.sources}})
     out_fps, counts = frame_plan(stream, fps)
     check_length(stream, int(counts.sum()) / out_fps, max_seconds)
     size = (int(size[0]), int(size[1]))

@@ -80,6 +80,22 @@ class _Voice(ctypes.Structure):
     ]
 
 
+class _VoiceEntry(ctypes.Structure):
+    """espeak_VOICE as espeak_ListVoices returns it: `languages` read as raw bytes (several NUL-ended names)."""
+
+    _fields_ = [
+        ("name", ctypes.c_char_p),
+        ("languages", ctypes.c_void_p),
+        ("identifier", ctypes.c_char_p),
+        ("gender", ctypes.c_ubyte),
+        ("age", ctypes.c_ubyte),
+        ("variant", ctypes.c_ubyte),
+        ("xx1", ctypes.c_ubyte),
+        ("score", ctypes.c_int),
+        ("spare", ctypes.c_void_p),
+    ]
+
+
 _SynthCallback = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.POINTER(ctypes.c_short), ctypes.c_int, ctypes.POINTER(_Event))
 
 _lock = threading.Lock()
@@ -121,6 +137,8 @@ def _library() -> ctypes.CDLL:
     lib.espeak_Synth.restype = ctypes.c_int
     lib.espeak_Info.argtypes = [ctypes.c_void_p]
     lib.espeak_Info.restype = ctypes.c_char_p
+    lib.espeak_ListVoices.argtypes = [ctypes.POINTER(_Voice)]
+    lib.espeak_ListVoices.restype = ctypes.POINTER(ctypes.POINTER(_VoiceEntry))
     _state["lib"] = lib
     return lib
 
@@ -139,6 +157,92 @@ def _initialize(lib: ctypes.CDLL, ipa: bool) -> int:
             raise SpeechError("eSpeak NG could not start (espeak_Initialize failed: is espeak-ng-data installed?)")
         _state["options"], _state["sample_rate"] = options, rate
     return _state["sample_rate"]
+
+
+@dataclass(frozen=True)
+class VoiceInfo:
+    """One voice eSpeak NG lists: its name, identifier (its file under espeak-ng-data/voices) and languages."""
+
+    name: str
+    identifier: str
+    languages: tuple[str, ...]
+
+    @property
+    def mbrola(self) -> bool:
+        """An MBROLA voice (it needs the mbrola program and the voice's own data)."""
+        return self.identifier.startswith("mb/")
+
+
+def _listed(lib: ctypes.CDLL, languages: bytes | None) -> list[VoiceInfo]:
+    spec = None if languages is None else ctypes.byref(_Voice(languages=languages))
+    table = lib.espeak_ListVoices(spec)
+    out = []
+    k = 0
+    while table and table[k]:
+        v = table[k].contents
+        names, at = [], v.languages
+        while at:  # (priority byte, NUL-ended language name)... then a zero byte
+            if ctypes.string_at(at, 1)[0] == 0:
+                break
+            name = ctypes.string_at(at + 1)
+            names.append(name.decode("utf-8", "replace"))
+            at += 2 + len(name)
+        out.append(VoiceInfo((v.name or b"").decode("utf-8", "replace"), (v.identifier or b"").decode("utf-8", "replace"),
+                             tuple(names)))
+        k += 1
+    return out
+
+
+def voices() -> list[VoiceInfo]:
+    """eSpeak NG's voices (MBROLA ones included) and, apart, its variants (+f3, +adam...)."""
+    with _lock:
+        lib = _library()
+        _initialize(lib, ipa=False)
+        if "voices" not in _state:
+            _state["voices"] = _listed(lib, None) + _listed(lib, b"mb")
+            _state["variants"] = _listed(lib, b"variant")
+        return list(_state["voices"])
+
+
+#: Where the mbrola program finds its voices (Debian's mbrola-* packages).
+MBROLA_VOICES = "/usr/share/mbrola"
+
+
+def check_voice(voice: str) -> VoiceInfo | None:
+    """Refuse a voice eSpeak NG does not list, before the library sees it; the voice it names (None: a language).
+
+    eSpeak NG opens whatever path `espeak_SetVoiceByName` is given as a voice file (`--voice
+    ../../../../etc/passwd` printed the file's lines, then crashed; `/dev/zero` hung), so only a
+    listed voice's name, identifier or language, a language code some voice speaks, each with an
+    optional listed variant (`en-us+f3`), gets through; an MBROLA voice also needs MBROLA.
+    """
+    import re
+    import shutil
+
+    text = voice.strip() if isinstance(voice, str) else ""
+    base, plus, variant = text.partition("+")
+    listed = voices()
+    keys: dict[str, VoiceInfo | None] = {}
+    for v in listed:
+        for key in (v.name, v.identifier, v.identifier.rsplit("/", 1)[-1]):
+            keys.setdefault(key.lower(), v)
+        for language in v.languages:
+            keys.setdefault(language.lower(), None)
+    found = base.lower() in keys and re.fullmatch(r"[\w() ./,-]{1,80}", base) is not None and ".." not in base
+    if found and plus:
+        variants = {v.identifier.rsplit("/", 1)[-1].lower() for v in _state["variants"]}
+        found = variant.lower() in variants
+    if not found:
+        raise SpeechError(f"eSpeak NG has no voice or language {voice!r} (`espeak-ng --voices` lists them: en-us, "
+                          "en-gb, de, fr, zh...; a variant goes after +, e.g. en-us+f3)")
+    chosen = keys[base.lower()]
+    if chosen is not None and chosen.mbrola:
+        data = chosen.identifier.rsplit("/", 1)[-1].removeprefix("mb-")
+        if shutil.which("mbrola") is None or not any(
+                os.path.exists(os.path.join(MBROLA_VOICES, *parts)) for parts in ((data, data), (data,))):
+            raise SpeechError(f"the MBROLA voice {base} is not installed (install the Debian packages mbrola and "
+                              f"mbrola-{data})")
+    return chosen
 
 
 def _select_voice(lib: ctypes.CDLL, voice: str) -> str:
@@ -181,9 +285,14 @@ def synthesize(text: str, wav: str | os.PathLike | BinaryIO | None = None, *, vo
         raise SpeechError("nothing to say: the text is empty")
     if not RATE_MINIMUM <= int(rate) <= RATE_MAXIMUM:
         raise SpeechError(f"--rate must be {RATE_MINIMUM} to {RATE_MAXIMUM} words per minute, got {rate}")
-    data = text.encode("utf-8")
+    try:
+        data = text.encode("utf-8")
+    except UnicodeEncodeError as exc:  # a lone surrogate: from bytes that were not UTF-8 (surrogateescape)
+        raise SpeechError(f"the text is not valid Unicode: character {exc.start + 1} is a lone surrogate "
+                          f"{text[exc.start]!r} (bytes that were not UTF-8?)") from None
     if b"\0" in data:
         raise SpeechError("the text holds a NUL character")
+    check_voice(voice)
     with _lock:
         lib = _library()
         language = _initialize_for(lib, voice)

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ...errors import FaceFormatError
+from ...errors import FaceFormatError, OutputError
 from ...files import check_outputs, write_bytes
 from .fdpjson import write_fdp_json
 from ..model import FaceModel
@@ -60,8 +60,21 @@ def _write_gltf(face: FaceModel, path: Path) -> None:
         scene.add_geometry(mesh, node_name=name, geom_name=name)
     data = scene.export(file_type="glb" if path.suffix.lower() == ".glb" else "gltf")
     if isinstance(data, dict):  # .gltf: a JSON file plus buffers and images beside it
-        for fname, blob in data.items():
-            write_bytes(path if fname.endswith(".gltf") else path.with_name(fname), blob)
+        # trimesh names the side files gltf_buffer_N.bin whatever the mesh: prefixed with its
+        # stem, a second face written into the folder no longer replaces the first one's buffers
+        import json
+
+        renamed = {name: f"{path.stem}_{name}" for name in data if not name.endswith(".gltf")}
+        for name, blob in data.items():
+            if name.endswith(".gltf"):
+                doc = json.loads(blob)
+                for key in ("buffers", "images"):
+                    for entry in doc.get(key, []):
+                        if entry.get("uri") in renamed:
+                            entry["uri"] = renamed[entry["uri"]]
+                write_bytes(path, json.dumps(doc).encode())
+            else:
+                write_bytes(path.with_name(renamed[name]), blob)
     else:
         write_bytes(path, data)
 
@@ -92,9 +105,29 @@ def face_files(mesh_path: str | Path, fdp_path: str | Path | None = None) -> dic
     if suffix == ".obj":
         files["the material library"] = mesh_path.with_name(mesh_path.stem + ".mtl")
         files["the textures"] = mesh_path.with_name(mesh_path.stem + "_%d.png")
-    elif suffix == ".gltf":  # trimesh names the buffers itself
-        files["the buffers"] = mesh_path.with_name("gltf_buffer_%d.bin")
+    elif suffix == ".gltf":  # trimesh's gltf_buffer_N.bin, prefixed with the stem (_write_gltf)
+        files["the buffers"] = mesh_path.with_name(mesh_path.stem + "_gltf_buffer_%d.bin")
     return files
+
+
+def _check_fdp_owner(fdp_path: Path, mesh_path: Path) -> None:
+    """Refuse to replace a JSON FDP that numbers another mesh still beside it: `fit -o me.glb` after
+    `fit -o me.obj` wrote its me.fdp.json over the OBJ's, and me.obj no longer loaded (the two
+    formats number vertices differently)."""
+    import json
+
+    if not fdp_path.is_file():
+        return
+    try:
+        owner = json.loads(fdp_path.read_bytes()[: 1 << 26]).get("mesh")
+    except (OSError, ValueError, AttributeError, RecursionError):
+        return  # not one of ours: the check of the outputs already allows replacing it
+    if not isinstance(owner, str):
+        return
+    other = (fdp_path.parent / owner).resolve()
+    if other != mesh_path.resolve() and other.is_file():
+        raise OutputError(f"holds the feature points of {owner}, which is still there and would no longer load: "
+                          f"give --fdp-out another name (or remove {owner} first)", fdp_path)
 
 
 def write_face(face: FaceModel, mesh_path: str | Path, fdp_path: str | Path | None = None) -> tuple[Path, Path]:
@@ -108,6 +141,7 @@ def write_face(face: FaceModel, mesh_path: str | Path, fdp_path: str | Path | No
         raise FaceFormatError(f"cannot write faces as {suffix or '(no suffix)'!r} "
                               f"(expected {', '.join(MESH_WRITERS)})", mesh_path)
     check_outputs(face_files(mesh_path, fdp_path))
+    _check_fdp_owner(fdp_path, mesh_path)
     written = writer(face, mesh_path)
     try:
         mesh_ref = str(mesh_path.resolve().relative_to(fdp_path.resolve().parent))

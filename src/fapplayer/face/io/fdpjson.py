@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ...errors import FaceFormatError
+from ...errors import FaceFormatError, read_input
 from ...files import write_bytes
 from ..axes import parse_axes
 from .fdp import FdpEntry, FdpSpec, fapu_from_distances
@@ -15,14 +15,15 @@ from ..model import FaceModel
 
 FORMAT = "fapplayer-fdp"
 VERSION = 1
+#: An FDP, targets or landmark file holds a few hundred numbers (regions a few per vertex).
+MAX_JSON_BYTES = 256 << 20
 _KEYS = {"format", "version", "name", "mesh", "axes", "fapu", "roles", "feature_points", "regions"}
 
 
 def _read_json(path: Path, what: str):
+    data = read_input(path, FaceFormatError, f"a {what} file (JSON)", limit=MAX_JSON_BYTES)
     try:
-        return json.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise FaceFormatError(f"cannot read the {what} file ({exc.strerror})", path) from None
+        return json.loads(data.decode("utf-8"))
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:  # a binary or non-UTF-8 file is not JSON either
         line = getattr(exc, "lineno", None)
         raise FaceFormatError(f"not valid JSON ({getattr(exc, 'msg', exc)})", path, line) from None

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ...errors import FaceFormatError
+from ...errors import FaceFormatError, check_input
 from ...mpeg4.fapu import Fapu
 from .. import axes as _axes
 from .fdp import FdpSpec, attach, check_roles
@@ -85,12 +85,9 @@ def _read_mesh(path: Path) -> MeshFile:
 def read_fdp(path: str | Path) -> FdpSpec:
     """An FDP file, Xface XML or the project's JSON, told apart by content."""
     path = Path(path)
-    try:
-        head = path.read_bytes()[:512].lstrip(b"\xef\xbb\xbf \t\r\n")
-    except FileNotFoundError:
-        raise FaceFormatError("FDP file not found", path) from None
-    except OSError as exc:
-        raise FaceFormatError(f"cannot read the FDP file ({exc.strerror})", path) from None
+    check_input(path, FaceFormatError, "an FDP file")
+    with open(path, "rb") as fh:
+        head = fh.read(512).lstrip(b"\xef\xbb\xbf \t\r\n")
     if head.startswith(b"<"):
         from .xfdp import read_xfdp
         return read_xfdp(path)
@@ -100,15 +97,27 @@ def read_fdp(path: str | Path) -> FdpSpec:
     raise FaceFormatError("expected an Xface XML .fdp or a JSON FDP file, found neither", path)
 
 
-def fdp_beside(mesh_path: str | Path) -> Path | None:
-    """The FDP file `load_face` takes for a mesh when none is given (STEM.fdp.json, STEM.fdp), if any."""
+def fdp_candidates(mesh_path: str | Path) -> list[Path]:
+    """Where `load_face` looks for a mesh's FDP when none is given, in order: STEM.fdp.json, STEM.fdp."""
     mesh_path = Path(mesh_path)
     stem = mesh_path.name[: len(mesh_path.name) - len(mesh_suffix(mesh_path))]
-    for suffix in (".fdp.json", ".fdp"):
-        candidate = mesh_path.with_name(stem + suffix)
-        if candidate.is_file():
-            return candidate
-    return None
+    return [mesh_path.with_name(stem + suffix) for suffix in (".fdp.json", ".fdp")]
+
+
+def fdp_beside(mesh_path: str | Path) -> Path | None:
+    """The FDP file `load_face` takes for a mesh when none is given (STEM.fdp.json, STEM.fdp), if any."""
+    return next((c for c in fdp_candidates(mesh_path) if c.is_file()), None)
+
+
+def _first_of_each(sources: list[tuple[str, Path]]) -> list[tuple[str, Path]]:
+    """`sources` with each path once (a texture several parts share), in order."""
+    seen: set[Path] = set()
+    out = []
+    for what, path in sources:
+        if path not in seen:
+            seen.add(path)
+            out.append((what, path))
+    return out
 
 
 def load_face(mesh_path: str | Path, fdp_path: str | Path | None = None, *, axes=None,
@@ -121,7 +130,14 @@ def load_face(mesh_path: str | Path, fdp_path: str | Path | None = None, *, axes
     """
     mesh_path = Path(mesh_path)
     mesh = read_mesh(mesh_path)
-    fdp_path = Path(fdp_path) if fdp_path is not None else fdp_beside(mesh_path)
+    absent = list(mesh.absent)
+    if fdp_path is not None:
+        fdp_path = Path(fdp_path)
+    else:
+        fdp_path = fdp_beside(mesh_path)
+        # an FDP that appears beside the mesh later (or one looked for first) changes the face
+        candidates = fdp_candidates(mesh_path)
+        absent += candidates[: candidates.index(fdp_path) if fdp_path in candidates else len(candidates)]
     spec = read_fdp(fdp_path) if fdp_path is not None else None
     warnings = list(mesh.warnings)
 
@@ -171,7 +187,9 @@ def load_face(mesh_path: str | Path, fdp_path: str | Path | None = None, *, axes
     if given is not None and matrix is not None:  # the file's distances are in model units
         s = abs(float(np.linalg.det(matrix[:3, :3]))) ** (1.0 / 3.0)
         given = Fapu(ES=given.ES * s, IRISD=given.IRISD * s, ENS=given.ENS * s, MNS=given.MNS * s, MW=given.MW * s)
-    face = FaceModel(face_name, mesh.parts, points, fapu=None, warnings=warnings)
+    face = FaceModel(face_name, mesh.parts, points, fapu=None, warnings=warnings,
+                     sources=_first_of_each([("the mesh", mesh_path)] + ([("the FDP", fdp_path)] if fdp_path else [])
+                                            + mesh.sources), absent=list(dict.fromkeys(absent)))
     face.fapu, face.fapu_source, fapu_warnings = resolve_fapu(face, given)
     face.warnings.extend(fapu_warnings)
     return face

@@ -19,6 +19,11 @@ class MeshFile:
     # what Xface FDP files refer to), mapped to the part's name.
     aliases: dict[str, str] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
+    # Every other file the reader read, as (what it is, path): material libraries, textures,
+    # buffers; and the ones it looked for and did not find (a missing texture). A command's
+    # inputs (no output may be one of them), and what a batch's resume compares.
+    sources: list[tuple[str, Path]] = field(default_factory=list)
+    absent: list[Path] = field(default_factory=list)
 
     def part_name(self, name: str) -> str | None:
         """The part called `name` directly or through an alias, else None."""
@@ -31,8 +36,12 @@ class MeshFile:
         return None
 
 
-def load_texture(path: Path, *, owner: Path, item: str, warnings: list[str], tga_stored_top_down: bool = False):
+def load_texture(path: Path, *, owner: Path, item: str, warnings: list[str] | None = None,
+                 tga_stored_top_down: bool = False, mesh: MeshFile | None = None):
     """A PIL image the right way up (RGB or RGBA), or None with a warning when the file is missing.
+
+    `mesh`: the mesh file it belongs to, which records the texture among its sources (and takes
+    the warning, when `warnings` is not given).
 
     An existing file that cannot be decoded is an error: falling back silently would hide a
     broken asset, while a missing one is the common case of a model copied without its images.
@@ -41,9 +50,15 @@ def load_texture(path: Path, *, owner: Path, item: str, warnings: list[str], tga
     """
     from PIL import Image
 
+    if warnings is None:
+        warnings = mesh.warnings if mesh is not None else []
     if not path.exists():
         warnings.append(f"{owner}: {item}: texture {path.name!r} not found at {path}; using the flat material colour")
+        if mesh is not None:
+            mesh.absent.append(path)
         return None
+    if mesh is not None:
+        mesh.sources.append((f"texture {path.name}", path))
     try:
         image = open_image(path, f"texture {path.name!r}", FaceFormatError)
     except FaceFormatError as exc:  # named by the face that asks for it

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ...errors import FaceFormatError
+from ...errors import FaceFormatError, read_input
 from ...files import write_bytes
 from .meshfile import MeshFile, load_texture
 from ..model import FaceModel, FacePart
@@ -31,14 +31,20 @@ def _statements(lines: list[str]):
             yield number, words[0], words
 
 
-def _read_mtl(path: Path, owner: Path, warnings: list[str]) -> dict[str, dict]:
+#: An OBJ of a few million vertices, and its material library (a few lines a material).
+MAX_OBJ_BYTES, MAX_MTL_BYTES = 1 << 30, 16 << 20
+
+
+def _read_mtl(path: Path, owner: Path, mesh: MeshFile) -> dict[str, dict]:
     materials: dict[str, dict] = {}
     current = None
-    try:
-        lines = path.read_text(encoding="utf-8", errors="replace").splitlines()
-    except OSError:
-        warnings.append(f"{owner}: material library {path.name} not found; using flat colours")
+    if not path.exists():
+        mesh.warnings.append(f"{owner}: material library {path.name} not found; using flat colours")
+        mesh.absent.append(path)
         return materials
+    mesh.sources.append((f"material library {path.name}", path))
+    data = read_input(path, FaceFormatError, "a material library (MTL)", limit=MAX_MTL_BYTES)
+    lines = data.decode("utf-8", errors="replace").splitlines()
     for number, key, words in _statements(lines):
         try:
             if key == "newmtl":
@@ -61,10 +67,7 @@ def _read_mtl(path: Path, owner: Path, warnings: list[str]) -> dict[str, dict]:
 def read_obj(path: str | Path) -> MeshFile:
     """Read an OBJ file (and its MTL and textures) into parts."""
     path = Path(path)
-    try:
-        lines = path.read_text(encoding="utf-8", errors="replace").splitlines()
-    except OSError as exc:
-        raise FaceFormatError(f"cannot read the OBJ file ({exc.strerror})", path) from None
+    lines = read_input(path, FaceFormatError, "an OBJ file", limit=MAX_OBJ_BYTES).decode("utf-8", errors="replace").splitlines()
     mesh = MeshFile(path=path, parts={})
     positions: list[list[float]] = []
     uvs: list[list[float]] = []
@@ -121,7 +124,7 @@ def read_obj(path: str | Path) -> MeshFile:
             elif key == "usemtl":
                 material = " ".join(words[1:])
             elif key == "mtllib":
-                materials.update(_read_mtl(path.parent / " ".join(words[1:]), path, mesh.warnings))
+                materials.update(_read_mtl(path.parent / " ".join(words[1:]), path, mesh))
         except FaceFormatError:
             raise  # already says where and what (a FaceFormatError is a ValueError too)
         except ValueError:
@@ -166,7 +169,7 @@ def read_obj(path: str | Path) -> MeshFile:
         texture = None
         if "map_Kd" in mat:
             texture = load_texture(path.parent / mat["map_Kd"], owner=path, item=f"part {name} (material {key[1]})",
-                                   warnings=mesh.warnings)
+                                   mesh=mesh)
         mesh.parts[name] = FacePart(name=name, role="other", vertices=vertices[used], faces=remap[faces],
                                     uv=uv, uv_faces=uv_faces, texture=texture,
                                     color=(*map(float, rgb), float(mat.get("d", 1.0))))

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ...errors import FaceFormatError
+from ...errors import FaceFormatError, check_input, read_input
 from .meshfile import MeshFile, rgb_or_rgba
 from ..model import FacePart
 
@@ -44,10 +44,15 @@ def _color_of(mesh) -> tuple[float, float, float, float]:
     return tuple(float(c) for c in rgba[:4])
 
 
+#: The largest mesh file (and each file a glTF refers to) handed to trimesh.
+MAX_MESH_BYTES = 1 << 30
+
+
 def _check_content(path: Path) -> None:
     """Refuse a file whose first bytes are not its suffix's format (trimesh would guess at them,
     and for random bytes report a missing optional module instead)."""
     suffix = path.suffix.lower()
+    check_input(path, FaceFormatError, "a mesh file", limit=MAX_MESH_BYTES)
     try:
         with open(path, "rb") as fh:
             head = fh.read(512)
@@ -78,17 +83,58 @@ def _shown(head: bytes) -> str:
     return repr(word.decode("ascii")) if word.isascii() and word.decode("ascii").isprintable() else "binary data"
 
 
+def gltf_references(path: Path) -> list[tuple[str, Path]]:
+    """The files a .gltf or .glb refers to by URI (buffers, images), as (what, path); data: URIs are not files."""
+    import json
+    import struct
+    from urllib.parse import unquote
+
+    suffix = path.suffix.lower()
+    if suffix not in (".gltf", ".glb"):
+        return []
+    try:
+        if suffix == ".glb":  # the JSON chunk only: the binary one may be large
+            check_input(path, FaceFormatError, "a glTF file", limit=MAX_MESH_BYTES)
+            with open(path, "rb") as fh:
+                head = fh.read(20)
+                if len(head) < 20 or head[:4] != b"glTF":
+                    return []  # _check_content says what is wrong
+                length, kind = struct.unpack_from("<II", head, 12)
+                if kind != 0x4E4F534A:  # "JSON"
+                    return []
+                data = fh.read(min(length, MAX_MESH_BYTES))
+        else:
+            data = read_input(path, FaceFormatError, "a glTF file", limit=MAX_MESH_BYTES)
+        doc = json.loads(data.decode("utf-8"))
+    except (ValueError, UnicodeDecodeError, RecursionError, struct.error):
+        return []  # not JSON: trimesh's reading reports it
+    found = []
+    for key, what in (("buffers", "buffer"), ("images", "image")):
+        entries = doc.get(key) if isinstance(doc, dict) else None
+        for entry in entries if isinstance(entries, list) else []:
+            uri = entry.get("uri") if isinstance(entry, dict) else None
+            if isinstance(uri, str) and uri and not uri.startswith("data:"):
+                found.append((f"{what} {uri}", path.parent / unquote(uri)))
+    return found
+
+
 def read_trimesh(path: str | Path) -> MeshFile:
     """Read a mesh file trimesh understands into parts (one per scene geometry instance)."""
     import trimesh
 
     path = Path(path)
     _check_content(path)
+    mesh_file = MeshFile(path=path, parts={})
+    for what, ref in gltf_references(path):
+        if not ref.exists():
+            mesh_file.absent.append(ref)
+            raise FaceFormatError(f"the {what} it refers to is not there ({ref})", path)
+        check_input(ref, FaceFormatError, f"the {what} of {path.name}", limit=MAX_MESH_BYTES)
+        mesh_file.sources.append((what, ref))
     try:
         scene = trimesh.load_scene(path, process=False)
     except Exception as exc:  # trimesh raises many types for broken files; the user needs one
         raise FaceFormatError(f"cannot read the mesh ({type(exc).__name__}: {exc})", path) from None
-    mesh_file = MeshFile(path=path, parts={})
     nodes = list(scene.graph.nodes_geometry)
     uses: dict[str, int] = {}
     for node in nodes:

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ...errors import FaceFormatError
+from ...errors import FaceFormatError, read_input
 from ...geometry import rotation
 from ..axes import apply, mirrors
 from .meshfile import MeshFile, load_texture
@@ -79,6 +79,7 @@ _ARITY = {"SFVec3f": 3, "SFColor": 3, "SFRotation": 4, "MFVec3f": 3, "MFVec2f": 
 MAX_DEPTH = 100
 MAX_SHAPES = 10_000
 MAX_VERTICES = 5_000_000
+MAX_FILE_BYTES = 1 << 30  # a 5-million-vertex scene in text, and room to spare
 
 
 @dataclass
@@ -448,7 +449,7 @@ def _shape_part(p: _Parser, shape: _Node, ctx: _Context, name: str, mesh: MeshFi
                 candidates = [p.path.parent / u for u in urls]
                 found = next((c for c in candidates if c.is_file()), candidates[0])
                 texture = load_texture(found, owner=p.path, item=f"part {name} (line {image.line})",
-                                       warnings=mesh.warnings, tga_stored_top_down=True)
+                                       mesh=mesh, tga_stored_top_down=True)
     return FacePart(name=name, role="other", vertices=vertices, faces=faces, uv=uv, uv_faces=uv_faces,
                     texture=texture, color=color)
 
@@ -511,10 +512,7 @@ def read_vrml(path: str | Path) -> MeshFile:
     """Read a VRML97 face model into parts named after their DEF names (the Transform's when it
     holds a single shape, else the Shape's or the geometry's)."""
     path = Path(path)
-    try:
-        raw = path.read_bytes()
-    except OSError as exc:
-        raise FaceFormatError(f"cannot read the VRML file ({exc.strerror})", path) from None
+    raw = read_input(path, FaceFormatError, "a VRML file", limit=MAX_FILE_BYTES)
     if raw[:2] == b"\x1f\x8b":  # gzipped, as .wrz and .wrl.gz files are (told by content, not name)
         raw = _gunzip(raw, path)
     text = raw.decode("utf-8", errors="replace")

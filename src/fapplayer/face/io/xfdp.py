@@ -13,17 +13,18 @@ from xml.parsers import expat
 
 import numpy as np
 
-from ...errors import FaceFormatError
+from ...errors import FaceFormatError, read_input
 from .fdp import FdpEntry, FdpSpec, fapu_from_distances
+
+
+#: An Xface FDP names a few hundred vertices.
+MAX_FDP_BYTES = 64 << 20
 
 
 def read_xfdp(path: str | Path) -> FdpSpec:
     """Read an Xface .fdp file (errors name the file and line)."""
     path = Path(path)
-    try:
-        data = path.read_bytes()
-    except OSError as exc:
-        raise FaceFormatError(f"cannot read the FDP file ({exc.strerror})", path) from None
+    data = read_input(path, FaceFormatError, "an FDP file", limit=MAX_FDP_BYTES)
     spec = FdpSpec(path=path, entries=[])
     parser = expat.ParserCreate()
     stack: list[str] = []
