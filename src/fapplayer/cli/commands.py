@@ -351,6 +351,7 @@ def read_text_argument(text: str) -> str:
 def visemes(args: argparse.Namespace) -> int:
     """fapplayer visemes TIMINGS -o OUT.fap."""
     from .. import speech
+    from ..speech.coarticulation import check_length
     from ..files import check_outputs
     from ..stream import write_fap
 
@@ -358,8 +359,10 @@ def visemes(args: argparse.Namespace) -> int:
     check_fps(args.fps, "--fps")
     expression = parse_expression(args.expression) if args.expression else None
     phones = speech.read_phones(args.timings, tier=args.tier)
+    check_length(phones, max_seconds=args.max_seconds, source=args.timings)  # before anything is allocated
     alphabet = args.alphabet or speech.guess_alphabet(p.label for p in phones)
-    stream = speech.phones_stream(phones, args.fps, alphabet=alphabet, expression=expression)
+    stream = speech.phones_stream(phones, args.fps, alphabet=alphabet, expression=expression,
+                                  max_seconds=args.max_seconds)
     write_fap(stream, args.output)
     for message in stream.warnings:
         print(f"warning: {message}", file=sys.stderr)

@@ -112,6 +112,8 @@ def _visemes_arguments(p: argparse.ArgumentParser) -> None:
                    help="how the phonemes are written (default: guessed from the labels)")
     p.add_argument("--tier", help="the TextGrid tier of phones (default: the one named phones, or the only one)")
     p.add_argument("--expression", metavar="NAME:INTENSITY", help="an expression held under the speech, e.g. joy:0.6")
+    p.add_argument("--max-seconds", type=float, metavar="S",
+                   help="longest stream allowed (default: 10x the phones, each counted at most 1 s, at least 60)")
     p.add_argument("--quiet", action="store_true", help="no summary line")
 
 

@@ -29,12 +29,15 @@ __all__ = [
 
 
 def phones_stream(phones: Sequence[Phone], fps: float = 25.0, *, alphabet: str | None = None,
-                  expression: tuple[int, float] | None = None, duration: float | None = None) -> FapStream:
-    """The FAP stream of timed phones (alphabet guessed when not given; unknown phonemes in its warnings)."""
+                  expression: tuple[int, float] | None = None, duration: float | None = None,
+                  max_seconds: float | None = None) -> FapStream:
+    """The FAP stream of timed phones (alphabet guessed when not given; unknown phonemes in its warnings);
+    at most `max_seconds` long (default: coarticulation.length_limit, as for play)."""
     if alphabet is None:
         alphabet = guess_alphabet(p.label for p in phones)
     notes: list[str] = []
-    stream = speech_stream(to_segments(phones, alphabet, notes), fps, duration=duration, expression=expression)
+    stream = speech_stream(to_segments(phones, alphabet, notes), fps, duration=duration, expression=expression,
+                           max_seconds=max_seconds)
     stream.warnings.extend(notes)
     return stream
 

@@ -59,9 +59,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import FapplayerError
 from ..mpeg4 import FAPS, FULL, N_FAPS, VISEMES
 from ..mpeg4.profiles import EXPRESSION_TABLE, VISEME_TABLE, blend_visemes
 from ..stream import FapStream
+from ..stream.timing import LIMIT_FACTOR, LIMIT_FLOOR
 from .phones import NO_SHAPE, SILENCE, Segment
 
 N_VISEMES = len(VISEMES)
@@ -101,7 +103,11 @@ CLASSES: dict[str, DominanceClass] = {
 }
 CORE_MARGIN = 0.04  # s: a segment's core is its span less this at each end (at least its middle)
 WINDOW = 0.40  # s: dominance cut-off
-CHUNK = 256  # frames computed at a time
+CHUNK = 256  # frames computed at a time, at most...
+CHUNK_PAIRS = CHUNK * 64  # ...and at most this many (frame, segment in its window) pairs: a dense
+# cluster of tiny phones must not widen the window of every frame of its chunk
+#: A phone counts toward the speech's length for at most this long (a pause, a mistyped duration).
+PHONE_SECONDS = 1.0
 CLOSURE_SHARE = 0.6  # of a bilabial or labiodental, the middle part held closed / touching
 RAMP = 0.03  # s: lead-in and lead-out of the closure and of the lip-teeth contact
 LOWER_LIP_SHARE = 0.6  # of a bilabial closure, the bottom lip's part (the top lip does the rest)
@@ -152,15 +158,52 @@ def _cover(segments: Sequence[Segment], duration: float) -> list[Segment]:
     return out
 
 
+def speech_seconds(spans: Sequence) -> float:
+    """How much speech phones or segments hold: their lengths, each counted at most PHONE_SECONDS."""
+    if not len(spans):
+        return 0.0
+    lengths = np.array([s.end - s.start for s in spans], float)
+    return float(np.minimum(np.clip(lengths, 0.0, None), PHONE_SECONDS).sum())
+
+
+def length_limit(spans: Sequence) -> float:
+    """The longest stream (seconds) phones may make unless told otherwise: as for `play` (stream.timing),
+    10 times what they hold (`speech_seconds`), and at least a minute."""
+    return max(LIMIT_FLOOR, LIMIT_FACTOR * speech_seconds(spans))
+
+
+def check_length(spans: Sequence, seconds: float | None = None, max_seconds: float | None = None,
+                 source: str | None = None) -> None:
+    """Refuse phones whose stream would last beyond `max_seconds` (default `length_limit`), before it is made.
+
+    `seconds`: the stream's length (default: the last phone's end). Durations of 1e8 ms or 1e6 s
+    otherwise allocated 4.5 to 186 GiB.
+    """
+    end = max((float(s.end) for s in spans), default=0.0) if seconds is None else float(seconds)
+    limit = length_limit(spans) if max_seconds is None else float(max_seconds)
+    if not limit > 0:
+        raise FapplayerError(f"--max-seconds must be a positive number of seconds, found {max_seconds!r}")
+    if not end <= limit:
+        raise FapplayerError(
+            f"the stream would last {end:.6g} s ({len(spans)} phones holding {speech_seconds(spans):.6g} s of speech, "
+            f"each counted at most {PHONE_SECONDS:g} s), beyond the limit of {limit:g} s; allow it with --max-seconds",
+            source)
+
+
 def speech_stream(segments: Sequence[Segment], fps: float = 25.0, *, duration: float | None = None,
-                  expression: tuple[int, float] | None = None, name: str = "fapplayer_speech") -> FapStream:
-    """The FAP stream of visemes over time (see the module docstring); `expression` = (number, 0..1)."""
+                  expression: tuple[int, float] | None = None, name: str = "fapplayer_speech",
+                  max_seconds: float | None = None) -> FapStream:
+    """The FAP stream of visemes over time (see the module docstring); `expression` = (number, 0..1).
+
+    It may last at most `max_seconds` (default `length_limit(segments)`).
+    """
     if not (math.isfinite(fps) and fps > 0):
         raise ValueError(f"fps must be positive, not {fps}")
     end = max((s.end for s in segments), default=0.0)
     duration = end if duration is None else float(duration)
-    if duration <= 0:
+    if not duration > 0:
         raise ValueError("the speech has no length")
+    check_length(segments, max(duration, end), max_seconds)
     segs = _cover(segments, duration)
     n = max(1, math.ceil(duration * fps - 1e-9))
     times = np.arange(n) / fps
@@ -179,8 +222,7 @@ def speech_stream(segments: Sequence[Segment], fps: float = 25.0, *, duration: f
     select2 = np.zeros(n, np.int64)
     blend = np.full(n, FULL, np.int64)
     model = _Model(segs, fps)
-    for lo in range(0, n, CHUNK):
-        hi = min(n, lo + CHUNK)
+    for lo, hi in model.chunks(times):
         values[lo:hi], select1[lo:hi], select2[lo:hi], blend[lo:hi] = model.frames(times[lo:hi], expr_values)
 
     mask = np.zeros((n, N_FAPS), bool)
@@ -222,6 +264,17 @@ class _Model:
         centre = 0.5 * (self.starts[pick] + self.ends[pick])
         half = np.maximum(0.5 * CLOSURE_SHARE * (self.ends[pick] - self.starts[pick]), 0.6 / self.fps)
         return centre, half
+
+    def chunks(self, t: np.ndarray):
+        """(first, end) frame ranges to compute at a time: at most CHUNK frames and CHUNK_PAIRS (frame, segment) pairs."""
+        width = np.maximum(np.searchsorted(self.starts, t + WINDOW, side="left")
+                           - np.searchsorted(self.ends, t - WINDOW, side="right"), 1)
+        lo, n = 0, len(t)
+        while lo < n:
+            cost = np.arange(1, min(CHUNK, n - lo) + 1) * np.maximum.accumulate(width[lo:lo + CHUNK])
+            hi = lo + max(1, int(np.searchsorted(cost, CHUNK_PAIRS, side="right")))
+            yield lo, hi
+            lo = hi
 
     def frames(self, t: np.ndarray, expr: np.ndarray):
         """Values (F, 68) and FAP 1 fields (select1, select2, blend) of the frames at times t."""

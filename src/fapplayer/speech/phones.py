@@ -97,6 +97,10 @@ def load_table(path: str | Path = DATA / "phoneme_visemes.csv") -> dict[tuple[st
 
 
 TABLE = load_table()
+#: The longest IPA phoneme of the table, in characters: a label is matched piece by piece, each
+#: piece at most this long, so that the cost stays linear in the label (a 10,000-character label
+#: took 148 s when every piece was tried up to the label's end).
+_LONGEST_IPA = max(len(p) for a, p in TABLE if a == "ipa")
 
 
 def _strip_ipa(label: str) -> str:
@@ -134,7 +138,7 @@ def _lookup_ipa(label: str) -> tuple[int, ...] | None:
     # a sequence shows its first and its last shape.
     parts, i = [], 0
     while i < len(bare):
-        for j in range(len(bare), i, -1):
+        for j in range(min(len(bare), i + _LONGEST_IPA), i, -1):
             row = TABLE.get(("ipa", bare[i:j]))
             if row is not None:
                 parts.extend(row.visemes)
@@ -158,12 +162,14 @@ def to_segments(phones: Sequence[Phone], alphabet: str, warnings: list[str] | No
     if alphabet not in ALPHABETS:
         raise FapplayerError(f"unknown phoneme alphabet {alphabet!r}: expected one of {', '.join(ALPHABETS)}")
     segments: list[Segment] = []
-    unknown: list[str] = []
+    unknown: dict[str, None] = {}  # in order of appearance (a list's `in` made many unknowns quadratic)
+    known: dict[str, tuple[int, ...] | None] = {}
     for p in phones:
-        visemes = lookup(p.label, alphabet)
+        if p.label not in known:
+            known[p.label] = lookup(p.label, alphabet)
+        visemes = known[p.label]
         if visemes is None:
-            if p.label not in unknown:
-                unknown.append(p.label)
+            unknown.setdefault(p.label)
             visemes = (FALLBACK_VISEME,)
         if len(visemes) == 2:
             middle = 0.5 * (p.start + p.end)
@@ -174,6 +180,6 @@ def to_segments(phones: Sequence[Phone], alphabet: str, warnings: list[str] | No
     if unknown and warnings is not None:
         fallback = VISEMES[FALLBACK_VISEME]
         warnings.append(f"{len(unknown)} phoneme(s) not in the {alphabet} viseme table, shown as viseme "
-                        f"{fallback.number} {fallback.name}: {' '.join(repr(u) for u in unknown[:12])}"
+                        f"{fallback.number} {fallback.name}: {' '.join(repr(u[:40]) for u in list(unknown)[:12])}"
                         + (" ..." if len(unknown) > 12 else ""))
     return segments

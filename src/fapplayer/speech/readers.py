@@ -201,6 +201,9 @@ def _intervals(tokens: _Tokens, n: int, path: Path) -> list[Phone]:
         text, _ = tokens.string("an interval's text")
         if end < start:
             raise PhoneFormatError(f"expected an interval's xmax >= its xmin, found {start:g} .. {end:g}", path, line)
+        if start < 0:  # the stream, and its sound, start at 0
+            raise PhoneFormatError(f"expected times from 0 on (the stream starts at 0 s), found an interval at "
+                                   f"{start:g} .. {end:g}", path, line)
         if start < last - 1e-9:
             raise PhoneFormatError(f"expected intervals in time order, found one starting at {start:g} before the "
                                    f"previous end {last:g}", path, line)
