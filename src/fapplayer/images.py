@@ -15,11 +15,13 @@ from .files import atomic_path, check_writable
 MAX_PIXELS = 8192 * 8192  # the largest picture fapplayer renders or reads; beyond, refused before decoding
 
 
-def open_image(path: str | os.PathLike, what: str = "image", error: type[FapplayerError] = FapplayerError):
+def open_image(path: str | os.PathLike, what: str = "image", error: type[FapplayerError] = FapplayerError, *,
+               header_only: bool = False):
     """The image at `path`, fully read (a PIL image in the file's own mode), or one `error` line.
 
     `what` names the file to the user ("texture 'skin.png'", "photo"). A file that is not a
-    regular file, cannot be decoded or holds more than MAX_PIXELS is refused.
+    regular file, cannot be decoded or holds more than MAX_PIXELS is refused. `header_only`:
+    only check it (its size from its header), for an image another library decodes; None.
     """
     from PIL import Image, UnidentifiedImageError
 
@@ -32,12 +34,18 @@ def open_image(path: str | os.PathLike, what: str = "image", error: type[Fapplay
         with Image.open(p) as im:  # reads the header only: the size is known before decoding
             if im.width * im.height > MAX_PIXELS:
                 raise error(f"{what} too large: {im.width}x{im.height} pixels (at most {MAX_PIXELS:,})", p)
+            if header_only:
+                return None
             im.load()
             image = im.copy()
             image.format = im.format  # copy() drops it; readers still ask which format the file was
             return image
     except Image.DecompressionBombError as exc:  # Pillow's own limit, met while opening
-        raise error(f"{what} too large ({exc})".split(" could be decompression")[0], p) from None
+        import re
+
+        found = re.search(r"\((\d+) pixels\)", str(exc))
+        size = f"{int(found.group(1)):,} pixels" if found else "more pixels than Pillow decodes"
+        raise error(f"{what} too large: {size} (at most {MAX_PIXELS:,})", p) from None
     except (UnidentifiedImageError, OSError, ValueError, SyntaxError) as exc:
         raise error(f"{what} cannot be read ({exc})", p) from None
 

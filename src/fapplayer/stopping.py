@@ -83,12 +83,18 @@ def add_cleanup(cleanup) -> None:
         _cleanups.append(cleanup)
 
 
+def remove_cleanup(cleanup) -> None:
+    """Forget a clean-up `add_cleanup` registered."""
+    if cleanup in _cleanups:
+        _cleanups.remove(cleanup)
+
+
 def hard_stop(signum: int, report=None) -> None:
     """End the process now, exit status 128 + `signum`: the registered clean-ups first, then `report(signum)`."""
     import os
     import sys
 
-    for cleanup in list(_cleanups):
+    for cleanup in reversed(_cleanups):  # the latest first: a batch's report before the partial files
         try:
             cleanup()
         except BaseException:  # noqa: BLE001 - the others still run, and the process still ends

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import secrets
 import signal
+import tempfile
 import threading
 from collections.abc import Callable
 from dataclasses import replace
@@ -75,11 +76,18 @@ class DaskRunner:
             # then) and are stopped by the client instead of each printing a traceback.
             in_main = threading.current_thread() is threading.main_thread()
             previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if in_main else None
+            # Dask's workers keep their scratch files in a folder of ours, removed with the cluster
+            # (left to themselves, they leave dask-scratch-space in the temporary folder).
+            self._scratch = tempfile.TemporaryDirectory(prefix="fapplayer-dask-")
             try:
-                with dask.config.set({"distributed.scheduler.allowed-failures": LOCAL_ALLOWED_FAILURES}):
+                with dask.config.set({"distributed.scheduler.allowed-failures": LOCAL_ALLOWED_FAILURES,
+                                      "temporary-directory": self._scratch.name}):
                     cluster = distributed.LocalCluster(n_workers=self.processes, threads_per_worker=1,
                                                        processes=True, dashboard_address=None, env=env,
-                                                       silence_logs=40)
+                                                       silence_logs=40, local_directory=self._scratch.name)
+            except BaseException:
+                self._scratch.cleanup()
+                raise
             finally:
                 if in_main:
                     signal.signal(signal.SIGINT, previous)
@@ -154,6 +162,8 @@ class DaskRunner:
             client.close()
             if cluster is not None:
                 cluster.close()
+            if getattr(self, "_scratch", None) is not None:
+                self._scratch.cleanup()
 
 
 def _deaths(client, key: str) -> int:

@@ -21,7 +21,7 @@ import shlex
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..errors import FapplayerError
+from ..errors import FapplayerError, read_input
 from ..options import DEFAULT_BACKGROUND
 
 STREAM_SUFFIX = ".fap"
@@ -30,6 +30,8 @@ VIDEO_SUFFIX = ".mp4"
 MANIFEST_SUFFIXES = (".csv", ".jsonl", ".ndjson")
 MANIFEST_FIELDS = ("stream", "audio", "face", "fdp", "output", "options")
 NO_AUDIO = "none"
+#: A manifest of a million rows.
+MAX_MANIFEST_BYTES = 512 << 20
 
 
 @dataclass(frozen=True)
@@ -46,6 +48,19 @@ class BatchItem:
     background: tuple[float, float, float] = DEFAULT_BACKGROUND
     fps: float | None = None
     origin: str | None = None  # "MANIFEST:LINE" for a manifest row, for messages
+    manifest: Path | None = None  # the manifest it comes from (an input: no output may be it)
+
+    def __post_init__(self) -> None:
+        # Paths given as plain strings (as a script would) are taken as paths; a relative output
+        # is inside OUTDIR (render_many).
+        for name in ("stream", "output", "audio", "face", "fdp", "manifest"):
+            value = getattr(self, name)
+            if value is not None and not isinstance(value, Path):
+                if not isinstance(value, (str, os.PathLike)):
+                    raise TypeError(f"BatchItem.{name} must be a path, not {type(value).__name__}")
+                object.__setattr__(self, name, Path(value))
+        object.__setattr__(self, "size", tuple(int(v) for v in self.size))
+        object.__setattr__(self, "background", tuple(float(v) for v in self.background))
 
 
 @dataclass
@@ -104,12 +119,14 @@ def audio_beside(stream: Path) -> Path | None:
 def read_manifest(path: str | os.PathLike) -> list[ManifestRow]:
     """The rows of a CSV (with a header line) or JSON-lines manifest."""
     path = Path(path)
+    data = read_input(path, FapplayerError, "a manifest", limit=MAX_MANIFEST_BYTES)
     try:
-        text = path.read_text(encoding="utf-8-sig")
-    except FileNotFoundError:
-        raise FapplayerError("manifest not found", path) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise FapplayerError(f"cannot read the manifest ({getattr(exc, 'strerror', None) or exc})", path) from None
+        text = data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise FapplayerError(f"expected UTF-8 text, found byte 0x{data[exc.start]:02x}", path,
+                             data.count(b"\n", 0, exc.start) + 1) from None
+    if "\0" in text:
+        raise FapplayerError("expected text, found a NUL byte (a binary file?)", path, text[: text.index("\0")].count("\n") + 1)
     records = _csv_records(text, path) if path.suffix.lower() == ".csv" else _json_records(text, path)
     rows = [_row(record, line, path) for line, record in records]
     if not rows:
@@ -117,10 +134,30 @@ def read_manifest(path: str | os.PathLike) -> list[ManifestRow]:
     return rows
 
 
+def _csv_rows(text: str, path: Path):
+    """(line, fields) of each CSV record; a quoted field must end on its own line (else: an unbalanced quote)."""
+    lines = text.splitlines()
+    reader = csv.reader(lines, strict=True)
+    while True:
+        first = reader.line_num + 1
+        try:
+            row = next(reader)
+        except StopIteration:
+            return
+        except csv.Error as exc:
+            found = "the end of the file" if "unexpected end of data" in str(exc) else str(exc)
+            raise FapplayerError(f"expected a closing quote for a field of this line, found {found} (an unbalanced "
+                                 "quote)", path, first) from None
+        if reader.line_num != first:
+            raise FapplayerError("expected a quoted field to end on its line, found an unbalanced quote (the field "
+                                 f"runs on to line {reader.line_num})", path, first)
+        yield first, row
+
+
 def _csv_records(text: str, path: Path) -> list[tuple[int, dict]]:
-    reader = csv.reader(text.splitlines())
+    reader = _csv_rows(text, path)
     try:
-        header = [h.strip().lower() for h in next(reader)]
+        header = [h.strip().lower() for h in next(reader)[1]]
     except StopIteration:
         raise FapplayerError("expected a header line (stream,audio,face,fdp,output,options), found an empty file",
                              path, 1) from None
@@ -130,8 +167,7 @@ def _csv_records(text: str, path: Path) -> list[tuple[int, dict]]:
         raise FapplayerError(f"expected a header of {', '.join(MANIFEST_FIELDS)} (stream required), found {found}",
                              path, 1)
     records = []
-    for row in reader:
-        line = reader.line_num
+    for line, row in reader:
         if not row or all(not c.strip() for c in row) or row[0].lstrip().startswith("#"):
             continue
         if len(row) > len(header):
@@ -149,6 +185,10 @@ def _json_records(text: str, path: Path) -> list[tuple[int, dict]]:
             record = json.loads(raw)
         except json.JSONDecodeError as exc:
             raise FapplayerError(f"expected one JSON object a line, found invalid JSON ({exc.msg})", path, line) from None
+        except RecursionError:
+            raise FapplayerError("expected one JSON object a line, found JSON nested too deeply", path, line) from None
+        except ValueError as exc:  # an integer of more digits than Python converts
+            raise FapplayerError(f"expected one JSON object a line, found unusable JSON ({exc})", path, line) from None
         if not isinstance(record, dict):
             raise FapplayerError(f"expected a JSON object, found {type(record).__name__}", path, line)
         unknown = [k for k in record if k not in MANIFEST_FIELDS]
@@ -210,14 +250,14 @@ def item_from_row(row: ManifestRow, outdir: Path, manifest: Path, *, face: Path 
     output = outdir / (row.output or row.stream.stem + VIDEO_SUFFIX)
     audio = audio_beside(row.stream) if row.audio == "" else row.audio
     face, fdp = (row.face, row.fdp) if row.face is not None else (face, row.fdp or fdp)
-    return BatchItem(row.stream, output, audio, face, fdp, origin=f"{manifest}:{row.line}", **settings)
+    return BatchItem(row.stream, output, audio, face, fdp, origin=f"{manifest}:{row.line}", manifest=manifest, **settings)
 
 
 def check_items(items: list[BatchItem], outdir: Path, extra_inputs: list[Path] = ()) -> None:
     """Refuse a batch where two items write one file, or an output would overwrite any input."""
     inputs: dict[str, str] = {}
     for item in items:
-        for p in (item.stream, item.audio, item.face, item.fdp):
+        for p in (item.stream, item.audio, item.face, item.fdp, item.manifest):
             if p is not None:
                 inputs[_identity(p)] = str(p)
     for p in extra_inputs:
@@ -234,6 +274,16 @@ def check_items(items: list[BatchItem], outdir: Path, extra_inputs: list[Path] =
         seen[key] = item
         if _identity(outdir) == key:
             raise FapplayerError("output would replace OUTDIR itself", item.output)
+        inside(item.output, outdir)
+
+
+def inside(output: Path, outdir: Path) -> None:
+    """Refuse an output whose folder is not inside OUTDIR once links are followed (a sub-folder that is a
+    symbolic link took videos elsewhere); the output itself is replaced, never followed."""
+    real_out, real_dir = os.path.realpath(output.parent), os.path.realpath(outdir)
+    if os.path.commonpath([real_out, real_dir]) != real_dir:
+        raise FapplayerError(f"would be written outside OUTDIR {outdir} (its folder is {real_out}: a symbolic link?); "
+                             "outputs stay inside OUTDIR", output)
 
 
 def _identity(path: Path) -> str:

@@ -18,17 +18,29 @@ from collections.abc import Callable
 from multiprocessing.connection import wait
 
 from ..cores import run_on_cores, worker_cores
+from ..errors import FapplayerError
 from ..files import remove_stale_partials_of
 from ..stopping import die_with_parent
 from .worker import Job
 
 #: The name of a worker process (multiprocessing gives it to the spawned process as it starts).
 WORKER_NAME = "fapplayer-batch-worker"
+#: The exit status of a worker whose start ran the user's script into render_many again.
+UNGUARDED = 87
+UNGUARDED_HINT = ("the batch's worker processes could not start: the script that calls render_many does so when it "
+                  "is imported, and each worker imports it again (multiprocessing's spawn); call it under "
+                  '`if __name__ == "__main__":`')
 #: Times a job is started before a worker death fails it.
 ATTEMPTS = 2
 #: Seconds a stopped worker gets to clean up (its writer removes its partial file) before it is
 #: signalled again, and then before it is killed.
 STOP_AGAIN, STOP_GRACE = 1.0, 10.0
+
+
+def starting_worker() -> bool:
+    """Whether this process is a pool worker (a worker never calls render_many: only the main script, imported
+    again as the worker starts, can)."""
+    return multiprocessing.current_process().name == WORKER_NAME
 
 
 def _stop_now(signum, frame) -> None:
@@ -168,6 +180,8 @@ class LocalPool:
         w.remove_partials()
         w.job = None
         code = w.process.exitcode
+        if code == UNGUARDED:
+            raise FapplayerError(UNGUARDED_HINT)
         how = f"signal {-code}" if code < 0 else f"exit code {code}"
         if job.attempts < ATTEMPTS:
             queues.setdefault(job.face_key, deque()).appendleft(job)

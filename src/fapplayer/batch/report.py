@@ -1,9 +1,29 @@
-"""`OUTDIR/batch.json`: one status per item, rewritten whole (partial name, then rename) as items finish.
+"""`OUTDIR/batch.json`: one status per item, kept current at a constant cost per item.
+
+The report is a JSON document, always whole (written to a partial name, then renamed). While a
+batch runs, each finished item is appended as one line to a journal beside it
+(`OUTDIR/.batch.journal`); the report is compacted (rewritten with every item, the journal
+emptied) when the journal holds an eighth of the items, or a minute has passed, and when the
+run ends. An item then costs one journal line and, on average, the rewriting of at most eight
+records, whatever the batch's size (the report used to be rewritten whole after every item:
+5.8 MB an item for a 10,000-row manifest, 58 GB over the batch). A reader takes the report and
+replays the journal over it (`read_report`), so a batch killed between two compactions loses
+nothing.
+
+The report's first key is its state, padded with spaces: when the report cannot be rewritten at
+the end (a full disk) or the run is ended at once (stopping.hard_stop), the state alone is
+written in place, so that it never keeps saying "running".
 
 An item's record keeps what it was rendered from (`settings`: the stream's SHA-256, the size
-and time of its audio and face files, and play's options). A rerun skips an item only when its
-record says ok with the same settings and its video, read to the end, has the frames, size and
-sound that the item asks for.
+and time of its audio and face files, and play's options; `inputs`: every other file its face
+was loaded from, its MTL, textures, FDP, with their size and time, and `absent`: the files the
+loading looked for and did not find). A rerun skips an item only when its record says ok with
+the same settings and inputs and its video, read to the end, has the frames, size and sound
+that the item asks for.
+
+A report that cannot be read (hand-edited, cut short, from another program) is set aside as
+`batch.json.unreadable` with a warning, and every item is rendered again: it never blocks a
+batch.
 """
 from __future__ import annotations
 
@@ -11,6 +31,7 @@ import hashlib
 import json
 import os
 import time
+import warnings
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -19,9 +40,21 @@ from ..output.probe import probe_video
 from .items import BatchItem
 
 REPORT_NAME = "batch.json"
+JOURNAL_NAME = ".batch.journal"
 FORMAT = 1
 #: Item states in batch.json.
 PENDING, OK, FAILED, SKIPPED = "pending", "ok", "failed", "skipped"
+#: Run states; the report's state is padded to the longest, so any can be written in place.
+STATES = ("running", "finished", "interrupted", "stopped")
+_STATE_WIDTH = max(len(s) for s in STATES)
+#: The report is compacted when the journal holds this share of the items...
+COMPACT_SHARE = 8
+#: ...or this many seconds after the last compaction.
+COMPACT_SECONDS = 60.0
+
+
+class BatchWarning(UserWarning):
+    """Something about a batch's report that the user should know (the command line prints it as one line)."""
 
 
 @dataclass
@@ -38,6 +71,8 @@ class ItemStatus:
     attempts: int = 0
     worker: str | None = None  # host:pid
     settings: dict = field(default_factory=dict)
+    inputs: list = field(default_factory=list)  # [path, size, mtime_ns] of each other file the face was read from
+    absent: list = field(default_factory=list)  # files its loading looked for and did not find
 
     def to_json(self) -> dict:
         """Plain JSON types."""
@@ -65,44 +100,178 @@ def item_settings(item: BatchItem, stream_bytes: bytes) -> dict:
     }))
 
 
-def read_report(path: Path) -> dict[str, dict]:
-    """The records of an earlier run by output path, or {} when there is none (or it is unreadable)."""
+def face_inputs(face) -> tuple[list, list]:
+    """(inputs, absent) of a loaded face for its record: each file it was read from with its size and time,
+    and the files its loading looked for and did not find."""
+    inputs = []
+    for _, path in getattr(face, "sources", []):
+        st = _stat(Path(path))
+        inputs.append([str(path), *(st or [None, None])])
+    return inputs, [str(p) for p in getattr(face, "absent", [])]
+
+
+def inputs_unchanged(record: dict) -> bool:
+    """Whether every file a record's face was read from is as it was, and none it looked for has appeared."""
+    for path, size, mtime in record.get("inputs") or []:
+        if _stat(Path(path)) != [size, mtime]:
+            return False
+    return not any(os.path.lexists(p) for p in record.get("absent") or [])
+
+
+# -- reading ----------------------------------------------------------------------------------
+_RECORD_TYPES = {"stream": str, "output": str, "status": str, "error": (str, type(None)), "frames": (int, type(None)),
+                 "seconds": (int, float, type(None)), "warnings": list, "attempts": int, "worker": (str, type(None)),
+                 "settings": dict, "inputs": list, "absent": list}
+
+
+def _valid_record(r) -> bool:
+    if not isinstance(r, dict) or not isinstance(r.get("output"), str):
+        return False
+    for key, kind in _RECORD_TYPES.items():
+        if key in r and not isinstance(r[key], kind):
+            return False
+    if not all(isinstance(w, str) for w in r.get("warnings", [])):
+        return False
+    if not all(isinstance(x, str) for x in r.get("absent", [])):
+        return False
+    return all(isinstance(x, list) and len(x) == 3 and isinstance(x[0], str) for x in r.get("inputs", []))
+
+
+def _set_aside(path: Path, why: str) -> None:
+    aside = path.with_name(path.name + ".unreadable")
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-        return {str(r["output"]): r for r in data["items"] if isinstance(r, dict) and "output" in r}
-    except (OSError, ValueError, KeyError, TypeError):
-        return {}
+        os.replace(path, aside)
+        where = f"set aside as {aside.name}"
+    except OSError as exc:
+        where = f"left as it is ({exc.strerror or exc})"
+    warnings.warn(f"{path}: cannot be read ({why}): {where}; every item is rendered again", BatchWarning, stacklevel=3)
+
+
+def read_report(path: Path) -> dict[str, dict]:
+    """The records of an earlier run by output path (the journal replayed over the report); {} when there is none.
+
+    A report that cannot be read is set aside with a warning (BatchWarning), and {} returned.
+    """
+    from ..errors import FapplayerError, read_input
+
+    records: dict[str, dict] = {}
+    if os.path.lexists(path):
+        try:
+            data = json.loads(read_input(path, FapplayerError, "a batch report", limit=1 << 30).decode("utf-8"))
+            if not isinstance(data, dict) or not isinstance(data.get("items"), list):
+                raise ValueError("expected an object with a list of items")
+            for r in data["items"]:
+                if not _valid_record(r):
+                    raise ValueError(f"an item is not a record fapplayer writes: {json.dumps(r)[:60]}")
+                records[r["output"]] = r
+        except (FapplayerError, ValueError, UnicodeDecodeError, RecursionError) as exc:
+            _set_aside(path, str(exc).splitlines()[0] if str(exc) else type(exc).__name__)
+            records = {}
+    journal = path.with_name(JOURNAL_NAME)
+    try:
+        with open(journal, "rb") as fh:
+            lines = fh.read(1 << 30).splitlines()
+    except OSError:
+        lines = []
+    for raw in lines:
+        try:
+            r = json.loads(raw)
+        except (ValueError, RecursionError):
+            continue  # a line cut short by a kill: that item was not recorded
+        if _valid_record(r):
+            records[r["output"]] = r
+    return records
 
 
 def is_complete(item: BatchItem, expected_frames: int, record: dict | None, settings: dict) -> bool:
-    """Whether an earlier run's video of this item is whole and made from the same settings."""
+    """Whether an earlier run's video of this item is whole and made from the same settings and face files."""
     if record is None or record.get("status") not in (OK, SKIPPED) or record.get("settings") != settings:
+        return False
+    if item.face is not None and "inputs" not in record:
+        return False  # recorded before a face's other files were: they cannot be compared
+    if not inputs_unchanged(record):
         return False
     found = probe_video(item.output)
     return (found is not None and not found.damaged and found.frames == expected_frames
             and (found.width, found.height) == tuple(item.size) and found.has_audio == (item.audio is not None))
 
 
+# -- writing ----------------------------------------------------------------------------------
 class BatchReport:
-    """Writes batch.json: the run's description, counts and every item's status."""
+    """Keeps batch.json (and its journal) for one run: `start`, `done` after each item, `finish`."""
 
-    def __init__(self, path: Path, runner: dict):
+    def __init__(self, path: Path, runner: dict, statuses: list[ItemStatus]):
         self.path = path
+        self.journal = path.with_name(JOURNAL_NAME)
         self.runner = runner
+        self.statuses = statuses
         self.started = time.time()
+        self.state = "running"
+        self.pending_lines = 0  # journal lines since the last compaction
+        self.compacted = 0.0  # time of the last compaction
+        self.compactions = 0
 
-    def write(self, statuses: list[ItemStatus], state: str) -> None:
-        """Rewrite the report (`state`: running, finished or interrupted); never half-written."""
-        counts = {s: sum(1 for x in statuses if x.status == s) for s in (OK, FAILED, SKIPPED, PENDING)}
-        data = {
-            "format": FORMAT, "state": state, "runner": self.runner,
-            "started": _iso(self.started), "updated": _iso(time.time()),
+    def _document(self) -> str:
+        counts = {s: sum(1 for x in self.statuses if x.status == s) for s in (OK, FAILED, SKIPPED, PENDING)}
+        head = json.dumps(self.state) + " " * (_STATE_WIDTH - len(self.state))
+        rest = {
+            "runner": self.runner, "started": _iso(self.started), "updated": _iso(time.time()),
             "seconds": round(time.time() - self.started, 3), "counts": counts,
-            "frames": sum(x.frames or 0 for x in statuses if x.status == OK),
-            "items": [x.to_json() for x in statuses],
+            "frames": sum(x.frames or 0 for x in self.statuses if x.status == OK),
+            "items": [x.to_json() for x in self.statuses],
         }
+        body = json.dumps(rest, indent=1, ensure_ascii=False)
+        return '{"state": ' + head + ', "format": ' + str(FORMAT) + ",\n" + body[1:] + "\n"
+
+    def compact(self) -> None:
+        """Rewrite the report with every item and empty the journal; never half-written."""
         # Also after a stop signal: the report then says what was done, for the rerun to resume.
-        write_text(self.path, json.dumps(data, indent=1, ensure_ascii=False) + "\n", after_stop=True)
+        write_text(self.path, self._document(), after_stop=True)
+        self.journal.unlink(missing_ok=True)
+        self.pending_lines = 0
+        self.compacted = time.monotonic()
+        self.compactions += 1
+
+    def start(self) -> None:
+        """The run's first report: every item as planned."""
+        self.state = "running"
+        self.compact()
+
+    def done(self, status: ItemStatus) -> None:
+        """Record one finished item: a journal line, and a compaction when it is due."""
+        line = json.dumps(status.to_json(), ensure_ascii=False) + "\n"
+        with open(self.journal, "a", encoding="utf-8") as fh:
+            fh.write(line)
+        self.pending_lines += 1
+        if (self.pending_lines >= max(1, len(self.statuses) // COMPACT_SHARE)
+                or time.monotonic() - self.compacted >= COMPACT_SECONDS):
+            self.compact()
+
+    def finish(self, state: str) -> None:
+        """The last report (`state`: finished, interrupted or stopped); if it cannot be written, the state in place."""
+        self.state = state
+        try:
+            self.compact()
+        except BaseException:
+            # the journal is still there (it goes only after a compaction): nothing is lost
+            self.write_state(state if state == "interrupted" else "stopped")
+            raise
+
+    def write_state(self, state: str) -> bool:
+        """Write only the report's state, in place (no new block is needed: a full disk takes it); False if it cannot."""
+        try:
+            fd = os.open(self.path, os.O_RDWR | os.O_NOFOLLOW | os.O_CLOEXEC)
+        except OSError:
+            return False
+        try:
+            if os.pread(fd, 11, 0) != b'{"state": "':
+                return False
+            os.pwrite(fd, (json.dumps(state) + " " * (_STATE_WIDTH - len(state))).encode(), 10)
+            return True
+        except OSError:
+            return False
+        finally:
+            os.close(fd)
 
 
 def _iso(t: float) -> str:

@@ -104,6 +104,7 @@ def batch_items(args: argparse.Namespace) -> list:
 
     outdir = Path(args.output)
     options = item_option_parser(args)
+    own = item_option_parser(argparse.Namespace(**{**vars(args), "face": None, "fdp": None}))
     defaults = batch_settings(options.parse_args([]))
     items = []
     for text in args.inputs:
@@ -113,6 +114,11 @@ def batch_items(args: argparse.Namespace) -> list:
                     settings = batch_settings(options.parse_args(row.options))
                 except FapplayerError as exc:
                     raise FapplayerError(f"options: {exc.reason}", text, row.line) from None
+                given = own.parse_args(row.options)  # what the row itself says, without the batch's defaults
+                for key in ("face", "fdp"):  # a row's relative paths are the manifest's, in its options too
+                    value = getattr(given, key)
+                    if value is not None and not Path(value).is_absolute():
+                        settings[key] = Path(text).parent / value
                 items.append(batch.item_from_row(row, outdir, Path(text), **settings))
             continue
         for stream, name in batch.find_streams([text]):

@@ -50,6 +50,11 @@ def read_mesh(path: str | Path) -> MeshFile:
     """The parts of a mesh file, by its suffix, each with finite vertices."""
     mesh = _read_mesh(Path(path))
     for name, part in mesh.parts.items():
+        n = len(part.vertices)
+        if len(part.faces) and (part.faces.min() < 0 or part.faces.max() >= n):  # every format: glTF's indices too
+            k = int(part.faces.max()) if part.faces.max() >= n else int(part.faces.min())
+            raise FaceFormatError(f"part {name}: a triangle uses vertex {k}, out of range (the part has {n} vertices)",
+                                  path)
         bad = ~np.isfinite(part.vertices).all(axis=1)
         if bad.any():  # the readers name the line where they can; this catches every format (and overflow)
             k = int(np.argmax(bad))

@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from ...errors import FaceFormatError, check_input, read_input
+from ...images import open_image
 from .meshfile import MeshFile, rgb_or_rgba
 from ..model import FacePart
 
@@ -130,6 +131,8 @@ def read_trimesh(path: str | Path) -> MeshFile:
             mesh_file.absent.append(ref)
             raise FaceFormatError(f"the {what} it refers to is not there ({ref})", path)
         check_input(ref, FaceFormatError, f"the {what} of {path.name}", limit=MAX_MESH_BYTES)
+        if what.startswith("image"):  # bounded before trimesh decodes it (and would drop it silently)
+            open_image(ref, f"texture {ref.name!r}", FaceFormatError, header_only=True)
         mesh_file.sources.append((what, ref))
     try:
         scene = trimesh.load_scene(path, process=False)
