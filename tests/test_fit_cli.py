@@ -85,7 +85,7 @@ def test_fit_the_built_in_head(tmp_path):
 
 
 @pytest.mark.parametrize("extra, message", [
-    ([], "either TARGETS.json or --front PHOTO"),
+    ([], "TARGETS.json (measured feature points) or --front PHOTO"),
     (["--side", "a.png"], "--side needs --front"),
     (["--front", "a.png"], "photo not found"),
     (["nope.json"], "nope.json: no such file"),

@@ -70,9 +70,9 @@ def _main(argv: Sequence[str] | None, program: bool) -> int:
 
     from ..stopping import Stopped, stopped_by, watch
 
-    from .parser import build_parser, command_of
+    from .parser import build_parser, command_of, join_number_lists
 
-    argv = sys.argv[1:] if argv is None else list(argv)
+    argv = join_number_lists(sys.argv[1:] if argv is None else list(argv))
     if program:
         sys.unraisablehook = _quiet_stops
     deadline = STOP_DEADLINES.get(command_of(argv), STOP_DEADLINE) if program else None

@@ -61,7 +61,8 @@ def play(args: argparse.Namespace) -> int:
     check_outputs({"-o": args.output}, loaded_face_inputs(face))  # its MTL, textures, buffers too
     result = player.play(args.stream, args.output, face=face, audio=args.audio, size=size, view=args.view,
                          background=background, backend=args.backend, fps=args.fps,
-                         progress=False if args.quiet else None, max_seconds=args.max_seconds)
+                         progress=False if args.quiet else None, max_seconds=args.max_seconds,
+                         interpolate=args.interpolate)
     for message in result.warnings:
         print(f"warning: {message}", file=sys.stderr)
     if not args.quiet:
@@ -160,6 +161,13 @@ def fit(args: argparse.Namespace) -> int:
     from ..fit import fit_person, photos, read_targets
     from ..heads import default_face
 
+    if args.side and not args.front:
+        raise FapplayerError("--side needs --front: the front photo gives x and y, the side only adds depth")
+    if args.targets is None and args.front is None:
+        raise FapplayerError("expected what to fit the face to: TARGETS.json (measured feature points) or "
+                             "--front PHOTO [--side PHOTO], found neither")
+    if not args.output:
+        raise FapplayerError("expected -o OUT, the fitted face to write (.glb, .gltf or .obj), found none")
     output = Path(args.output)
     stem = output.with_name(output.stem)
     # The points found on a photo are written beside the output, to be corrected and given back
@@ -181,7 +189,7 @@ def fit(args: argparse.Namespace) -> int:
         raise FapplayerError("--side-landmarks needs --side (the photo they are on)")
     if args.side and not args.front:
         raise FapplayerError("--side needs --front: the front photo gives x and y, the side only adds depth")
-    if (args.targets is None) == (args.front is None):
+    if args.targets is not None and args.front is not None:
         raise FapplayerError("give either TARGETS.json or --front PHOTO (and --side PHOTO), not both")
     face = load_face(args.face, args.fdp) if args.face else default_face()
     check_outputs({**outputs, **found_files}, loaded_face_inputs(face))

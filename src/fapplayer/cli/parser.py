@@ -2,6 +2,8 @@
 from __future__ import annotations
 
 import argparse
+import re
+import sys
 
 from ..options import BACKEND_NAMES
 from . import commands
@@ -33,6 +35,9 @@ def _play_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--audio", metavar="WAV", help="sound track muxed as AAC (mp4 only)")
     add_render_arguments(p, default_size="640x480")
     p.add_argument("--fps", type=float, help="output frame rate (default: the stream's)")
+    p.add_argument("--interpolate", action="store_true",
+                   help="with --fps: FAP values linearly between the stream's frames (default: each frame held "
+                        "until the next, showing only values the stream sent)")
     p.add_argument("--max-seconds", type=float, metavar="S",
                    help="longest video allowed (default: 10x the stream's frames at its frame rate, at least 60)")
 
@@ -74,7 +79,8 @@ def _compare_arguments(p: argparse.ArgumentParser) -> None:
 
 def _fit_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("targets", nargs="?", help='JSON {"2.1": [x, y, z], ...} (or use --front [--side])')
-    p.add_argument("-o", "--output", required=True, help="the fitted face: .glb, .gltf or .obj (+ .mtl, .png)")
+    # checked by the command, after what to fit to: with nothing given, that is what to say first
+    p.add_argument("-o", "--output", help="the fitted face: .glb, .gltf or .obj (+ .mtl, .png); required")
     p.add_argument("--fdp-out", help="its JSON FDP (default: beside the output as STEM.fdp.json)")
     p.add_argument("--face", help="the face to fit (default: the built-in head)")
     p.add_argument("--fdp", help="the FDP file of --face")
@@ -118,7 +124,8 @@ def _visemes_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _demo_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--out", default="renders", help="folder for demo.mp4 and expressions.png (default renders)")
+    p.add_argument("-o", "--output", "--out", dest="out", default="renders", metavar="FOLDER",
+                   help="folder for demo.mp4 and expressions.png (default renders)")
     p.add_argument("--backend", choices=BACKEND_NAMES, help="offscreen GL (default $FAPPLAYER_BACKEND or egl)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
@@ -133,6 +140,7 @@ ARGUMENTS = {"info": _info_arguments, "play": _play_arguments, "batch": _batch_a
 def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     """The argument parser of sub-command `command` (None: of all of them, as `fapplayer --help` lists them)."""
     parser = argparse.ArgumentParser(prog="fapplayer", description="Play and render MPEG-4 facial animation streams.")
+    parser.add_argument("--version", action="version", version=f"fapplayer {version()}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name, help_line in COMMANDS.items():
         if command is None or command == name:  # each sub-parser costs a millisecond to make
@@ -140,6 +148,33 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
             ARGUMENTS[name](p)
             p.set_defaults(func=getattr(commands, name))
     return parser
+
+
+def version() -> str:
+    """The package's version (fapplayer.__version__)."""
+    # Read from the loaded package, not imported: the package's root stands above the command
+    # line in the floor plan (layers.py), and is always loaded before fapplayer.cli.
+    return str(getattr(sys.modules.get(__name__.partition(".")[0]), "__version__", "unknown"))
+
+
+#: Options whose value is a list of numbers, which may start with a minus sign.
+NUMBER_LISTS = ("--values",)
+_NUMBERS = re.compile(r"-[0-9.][0-9.eE+-]*(,\s*-?[0-9.][0-9.eE+-]*)*")
+
+
+def join_number_lists(argv: list[str]) -> list[str]:
+    """`--values -1,0,1` as `--values=-1,0,1`: argparse takes a word starting with '-' for an option."""
+    out = []
+    k = 0
+    while k < len(argv):
+        word = argv[k]
+        if word in NUMBER_LISTS and k + 1 < len(argv) and _NUMBERS.fullmatch(argv[k + 1]):
+            out.append(f"{word}={argv[k + 1]}")
+            k += 2
+            continue
+        out.append(word)
+        k += 1
+    return out
 
 
 def command_of(argv: list[str]) -> str | None:

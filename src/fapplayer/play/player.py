@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import os
 import queue
+import re
 import threading
 import time
 from contextlib import nullcontext
@@ -26,7 +27,7 @@ from ..options import DEFAULT_BACKGROUND
 from ..render import Renderer
 from ..stopping import raise_if_stopped
 from ..stream import as_stream
-from ..stream.timing import check_length, frame_plan
+from ..stream.timing import check_length, frame_plan, interpolated
 
 
 
@@ -126,13 +127,16 @@ def play(
     animator=None,
     renderer=None,
     max_seconds: float | None = None,
+    interpolate: bool = False,
 ) -> PlayResult:
     """Render a FAP stream (path or FapStream) on a face to `output` (.mp4, .gif, %05d.png).
 
     `animator` (an Animator of `face`) is used instead of a new one, so that a caller playing
     many streams on one face builds its DFFD set-up once; `renderer` (a Renderer of that face,
     at this size, view and background) likewise keeps its GL context and scene, and is left
-    open. The video may last at most
+    open. `interpolate`: at an output rate other than the stream's, FAP values run linearly
+    between the stream's frames (stream.timing.interpolated); by default each frame is held until
+    the next. The video may last at most
     `max_seconds` (default `length_limit(stream)`): frame numbers that skip far ahead would
     otherwise make hours of one held picture.
     """
@@ -151,6 +155,9 @@ def play(
     check_outputs({"the output": output}, {**inputs, **{f"the face's {w}": p for w, p in face.sources}})
     out_fps, counts = frame_plan(stream, fps)
     check_length(stream, int(counts.sum()) / out_fps, max_seconds)
+    if interpolate:  # stream.timing: the values between frames, each output frame posed
+        stream = interpolated(stream, out_fps)
+        counts = np.ones(stream.n_frames, np.int64)
     size = (int(size[0]), int(size[1]))
     bar = Progress(int((counts > 0).sum()), label="rendering ", enabled=False if progress is False else None)
     # The writer first: a bad output path, size or audio file fails before the slow set-up.
@@ -184,9 +191,39 @@ def play(
         loop_seconds=time.perf_counter() - t_loop,
         deform_seconds=deform,
         encode_seconds=writer.encode_seconds,
-        warnings=list(getattr(stream, "warnings", [])) + list(face.warnings) + list(animator.warnings) + writer.warnings,
+        warnings=grouped_warnings(list(getattr(stream, "warnings", [])) + list(face.warnings) + list(animator.warnings)
+                                  + writer.warnings),
         **stats,
     )
+
+
+_FAP_NUMBER = re.compile(r"\bFAP (\d+)\b")
+
+
+def grouped_warnings(messages: list[str], at_least: int = 3) -> list[str]:
+    """The warnings with those of one kind about one FAP each (three or more) said once.
+
+    A stream of outer-lip FAPs made ten lines "lip coupling: FAP 4 ... is not sent; it takes the
+    value of FAP 51 ..."; they become the first one and the list of the other FAPs alike. The kind
+    is the text before the first ': '; a message is about the first FAP it names.
+    """
+    kinds: dict[str, list[tuple[str, str]]] = {}
+    for m in messages:
+        kind, sep, rest = m.partition(": ")
+        found = _FAP_NUMBER.search(rest)
+        if sep and found:
+            kinds.setdefault(kind, []).append((m, found.group(1)))
+    out, said = [], set()
+    for m in messages:
+        kind = m.partition(": ")[0]
+        group = kinds.get(kind, [])
+        if len(group) < at_least or m not in {g for g, _ in group}:
+            out.append(m)
+        elif kind not in said:
+            said.add(kind)
+            others = ", ".join(n for _, n in group[1:])
+            out.append(f"{group[0][0]} (and likewise for FAPs {others})")
+    return out
 
 
 def check_renderer(renderer, face, size: tuple[int, int], view: str, background, backend: str | None) -> None:
