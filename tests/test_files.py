@@ -47,7 +47,7 @@ def test_fit_outputs_and_fdp_json_get_the_umask_mode(tmp_path):
 
     part = FacePart("skin", "skin", np.eye(3), np.array([[0, 1, 2]]))
     face = FaceModel("tri", {"skin": part}, {}, fapu=None)
-    for suffix in (".obj", ".glb"):
-        mesh, fdp = write_face(face, tmp_path / f"f{suffix}")
+    for suffix in (".obj", ".glb"):  # in folders of their own: f.glb's FDP must not replace f.obj's
+        mesh, fdp = write_face(face, tmp_path / suffix[1:] / f"f{suffix}")
         for p in (mesh, fdp):
             assert p.stat().st_mode & 0o777 == _umask_mode(), p
