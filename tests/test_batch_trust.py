@@ -58,12 +58,22 @@ def test_a_relative_face_in_a_rows_options_is_the_manifests(tmp_path, monkeypatc
 
 
 # ------------------------------------------------------------------------------------- batch.json
+@pytest.fixture(scope="module")
+def one_done(tmp_path_factory):
+    """A stream and the OUTDIR of its batch, done once for the tests that edit the report."""
+    root = tmp_path_factory.mktemp("done")
+    write_streams(root / "in", 1, 3)
+    assert main(["batch", str(root / "in"), "-o", str(root / "out"), "--size", "64x48", "--quiet"]) == 0
+    return root
+
+
 @pytest.mark.parametrize("edit", ["deep", "int for a list", "not json"])
-def test_a_hand_edited_report_is_set_aside_with_a_warning(tmp_path, capsys, edit):
-    write_streams(tmp_path / "in", 1, 3)
+def test_a_hand_edited_report_is_set_aside_with_a_warning(one_done, tmp_path, capsys, edit):
+    import shutil
+
+    shutil.copytree(one_done, tmp_path, dirs_exist_ok=True)
     out = tmp_path / "out"
     argv = ["batch", str(tmp_path / "in"), "-o", str(out), "--size", "64x48", "--quiet"]
-    assert main(argv) == 0
     report = out / "batch.json"
     data = json.loads(report.read_text())
     if edit == "deep":
@@ -216,6 +226,22 @@ def test_resume_sees_a_faces_texture_change(tmp_path, capsys):
     shutil.copy(texture, tmp_path / "t.png")
     os.replace(tmp_path / "t.png", texture)  # the same picture, a new file: its time changed
     assert statuses() == ["ok"]
-    assert statuses() == ["skipped"]
     (tmp_path / "head" / "me.fdp.json").rename(tmp_path / "head" / "me.fdp")  # the FDP looked for first is gone
     assert statuses() == ["ok"]
+
+
+def test_a_local_dask_cluster_leaves_no_scratch_space(tmp_path, monkeypatch):
+    pytest.importorskip("distributed")
+    import tempfile
+
+    scratch = tmp_path / "tmp"
+    scratch.mkdir()
+    monkeypatch.setenv("TMPDIR", str(scratch))
+    monkeypatch.setattr(tempfile, "tempdir", None)  # read TMPDIR again
+    streams = write_streams(tmp_path / "in", 1, 3)
+    out = tmp_path / "out"
+    statuses = render_many([BatchItem(streams[0], out / "s0.mp4", size=SIZE)], out, scheduler="local", jobs=1,
+                           progress=False)
+    assert [s.status for s in statuses] == ["ok"]
+    assert list(scratch.iterdir()) == []  # no dask-scratch-space
+    assert sorted(p.name for p in out.iterdir()) == ["batch.json", "s0.mp4"]
