@@ -118,6 +118,23 @@ def test_the_report_costs_a_constant_amount_an_item(tmp_path, monkeypatch):
     assert json.loads((tmp_path / "batch.json").read_text())["state"] == "finished"
 
 
+def test_a_full_disk_mid_batch_is_one_error_and_the_report_does_not_say_running(tmp_path, monkeypatch, capsys):
+    from fapplayer.batch import report as report_module
+
+    write_streams(tmp_path / "in", 2, 3)
+    real_open = open
+
+    def full_journal(path, *args, **kwargs):
+        if str(path).endswith(report_module.JOURNAL_NAME):
+            raise OSError(28, "No space left on device")
+        return real_open(path, *args, **kwargs)
+
+    monkeypatch.setattr(report_module, "open", full_journal, raising=False)
+    err = one_error(["batch", tmp_path / "in", "-o", tmp_path / "out", "--size", "64x48", "--jobs", "1", "--quiet"], capsys)
+    assert "No space left on device" in err
+    assert json.loads((tmp_path / "out" / "batch.json").read_text())["state"] == "stopped"
+
+
 def test_a_report_that_cannot_be_written_at_the_end_does_not_say_running(tmp_path, monkeypatch):
     from fapplayer.batch import report as report_module
     from fapplayer.batch.report import BatchReport, ItemStatus

@@ -166,13 +166,13 @@ class LocalPool:
         """Take a worker's status, or handle its death; True when it has to be replaced."""
         job = w.job
         try:
-            if w.conn.poll():
-                index, status = w.conn.recv()
-                w.job = None
-                done(job, status)
-                return False
-        except (EOFError, OSError):
-            pass
+            received = w.conn.recv() if w.conn.poll() else None
+        except (EOFError, OSError):  # the worker died: its pipe is closed
+            received = None
+        if received is not None:
+            w.job = None
+            done(job, received[1])  # outside the guard: a failure to record it (a full disk) is the batch's
+            return False
         w.process.join(1.0)
         if w.process.exitcode is None:
             return False  # not dead: the pipe only woke us up

@@ -35,7 +35,7 @@ import warnings
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from ..files import write_text
+from ..files import write_failure, write_text
 from ..output.probe import probe_video
 from .items import BatchItem
 
@@ -240,8 +240,11 @@ class BatchReport:
     def done(self, status: ItemStatus) -> None:
         """Record one finished item: a journal line, and a compaction when it is due."""
         line = json.dumps(status.to_json(), ensure_ascii=False) + "\n"
-        with open(self.journal, "a", encoding="utf-8") as fh:
-            fh.write(line)
+        try:
+            with open(self.journal, "a", encoding="utf-8") as fh:
+                fh.write(line)
+        except OSError as exc:  # a full disk: one line naming the journal (the batch stops, its state written)
+            raise write_failure(exc, self.journal) from None
         self.pending_lines += 1
         if (self.pending_lines >= max(1, len(self.statuses) // COMPACT_SHARE)
                 or time.monotonic() - self.compacted >= COMPACT_SECONDS):
