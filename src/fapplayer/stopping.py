@@ -36,7 +36,7 @@ STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 _stopped_by: list[int] = []  # the stop signal received during `watch`, if any
 _watching: list[bool] = []  # [True] while a `watch` is installed
 _deferring: list[bool] = []  # non-empty within `deferred()`: record, do not raise
-_deadline: dict = {}  # the running watch's deadline (seconds) and report, if it has one
+_deadline: dict = {}  # the running watch's watchdog: the event that wakes it, when it has a deadline
 _cleanups: list = []  # what a hard stop runs before the process exits
 
 
@@ -64,17 +64,15 @@ def _stop(signum, frame) -> None:
         signal.signal(s, signal.SIG_IGN)
     _stopped_by.append(signum)
     if _deadline:
-        import threading
-
-        threading.Thread(target=_watchdog, args=(signum, _deadline["seconds"], _deadline["report"], _deadline["done"]),
-                         name="stop-deadline", daemon=True).start()
+        _deadline["fired"].set()  # the watchdog runs already: starting a thread here could deadlock
     if not _deferring:
         raise Stopped(signum)
 
 
-def _watchdog(signum: int, seconds: float, report, done) -> None:
-    if not done.wait(seconds):
-        hard_stop(signum, report)
+def _watchdog(fired, done, seconds: float, report) -> None:
+    fired.wait()
+    if not done.wait(seconds) and _stopped_by:
+        hard_stop(_stopped_by[0], report)
 
 
 def add_cleanup(cleanup) -> None:
@@ -135,15 +133,18 @@ def watch(deadline: float | None = None, report=None) -> Iterator[None]:
         return
     _watching.append(True)
     _stopped_by.clear()
-    done = threading.Event()
+    done, fired = threading.Event(), threading.Event()
     if deadline is not None:
-        _deadline.update(seconds=float(deadline), report=report, done=done)
+        _deadline.update(fired=fired)
+        threading.Thread(target=_watchdog, args=(fired, done, float(deadline), report), name="stop-deadline",
+                         daemon=True).start()
     # A signal the run was started ignoring (`nohup`, a shell's background job) stays ignored.
     handlers = {s: signal.signal(s, _stop) for s in STOP_SIGNALS if signal.getsignal(s) is not signal.SIG_IGN}
     try:
         yield
     finally:
         done.set()
+        fired.set()  # the watchdog, if any, sees `done` and ends
         for s, handler in handlers.items():
             signal.signal(s, handler)
         _stopped_by.clear()

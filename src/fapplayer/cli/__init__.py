@@ -29,9 +29,14 @@ def _show_warning(message, category, filename, lineno, file=None, line=None) -> 
     print(f"warning: {message}", file=sys.stderr)
 
 
+_stop_said: list[int] = []  # the stop's line is printed once, by the run or by the deadline's watchdog
+
+
 def _report_stop(signum: int) -> int:
-    print("error: interrupted" if signum == signal.SIGINT else f"error: stopped by {signal.Signals(signum).name}",
-          file=sys.stderr)
+    if not _stop_said:
+        _stop_said.append(signum)
+        print("error: interrupted" if signum == signal.SIGINT else f"error: stopped by {signal.Signals(signum).name}",
+              file=sys.stderr)
     return 128 + signum
 
 
@@ -76,6 +81,7 @@ def _main(argv: Sequence[str] | None, program: bool) -> int:
     if program:
         sys.unraisablehook = _quiet_stops
     deadline = STOP_DEADLINES.get(command_of(argv), STOP_DEADLINE) if program else None
+    _stop_said.clear()
     with watch(deadline=deadline, report=_report_stop):
         try:
             args = build_parser(command_of(argv)).parse_args(argv)
