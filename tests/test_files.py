@@ -6,7 +6,7 @@ import os
 import numpy as np
 import pytest
 
-from fapplayer import files, images
+from fapplayer import files, images, partials
 
 
 def _umask_mode() -> int:
@@ -35,8 +35,9 @@ def test_an_error_while_writing_keeps_the_old_file_and_leaves_no_partial(tmp_pat
 
 
 def test_partial_names_differ_within_one_process(tmp_path):
-    a, b = files.partial_path(tmp_path / "x.mp4"), files.partial_path(tmp_path / "x.mp4")
+    a, b = partials.partial_path(tmp_path / "x.mp4"), partials.partial_path(tmp_path / "x.mp4")
     assert a != b and a.suffix == b.suffix == ".mp4" and f"-{os.getpid()}-" in a.name
+    assert partials.parse_partial(a.name).pid == os.getpid()
 
 
 def test_fit_outputs_and_fdp_json_get_the_umask_mode(tmp_path):
@@ -46,7 +47,7 @@ def test_fit_outputs_and_fdp_json_get_the_umask_mode(tmp_path):
 
     part = FacePart("skin", "skin", np.eye(3), np.array([[0, 1, 2]]))
     face = FaceModel("tri", {"skin": part}, {}, fapu=None)
-    for suffix in (".obj", ".glb"):
-        mesh, fdp = write_face(face, tmp_path / f"f{suffix}")
+    for suffix in (".obj", ".glb"):  # in folders of their own: f.glb's FDP must not replace f.obj's
+        mesh, fdp = write_face(face, tmp_path / suffix[1:] / f"f{suffix}")
         for p in (mesh, fdp):
             assert p.stat().st_mode & 0o777 == _umask_mode(), p

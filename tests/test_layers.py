@@ -89,7 +89,7 @@ def test_no_import_cycles():
 def test_the_check_fails_on_a_wrong_way_import_and_a_cycle():
     imports = package_imports()
     imports["fapplayer.files"] = imports["fapplayer.files"] + [("fapplayer.play.player", 1)]
-    assert layer_breaks(imports) == ["fapplayer.files:1 -> fapplayer.play.player (files is on layer 1, play on 10)"]
+    assert layer_breaks(imports) == ["fapplayer.files:1 -> fapplayer.play.player (files is on layer 2, play on 11)"]
     imports["fapplayer.errors"] = [("fapplayer.stopping", 1)]
     imports["fapplayer.stopping"] = [("fapplayer.errors", 2)]
     assert ["fapplayer.errors", "fapplayer.stopping"] in cycles(imports)

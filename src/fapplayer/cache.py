@@ -15,7 +15,8 @@ from functools import cache
 from pathlib import Path
 
 from . import modules
-from .files import atomic_path, remove_stale_partials
+from .files import atomic_path
+from .partials import remove_stale_partials
 
 _write_failed: list[str] = []  # set once a write failed: the run carries on without the cache
 

@@ -12,16 +12,24 @@ from __future__ import annotations
 import multiprocessing
 import os
 import signal
-import sys
 import time
 from collections import OrderedDict, deque
 from collections.abc import Callable
 from multiprocessing.connection import wait
 
 from ..cores import run_on_cores, worker_cores
-from ..files import partials_of
+from ..errors import FapplayerError
+from ..partials import remove_stale_partials_of
+from ..stopping import die_with_parent
 from .worker import Job
 
+#: The name of a worker process (multiprocessing gives it to the spawned process as it starts).
+WORKER_NAME = "fapplayer-batch-worker"
+#: The exit status of a worker whose start ran the user's script into render_many again.
+UNGUARDED = 87
+UNGUARDED_HINT = ("the batch's worker processes could not start: the script that calls render_many does so when it "
+                  "is imported, and each worker imports it again (multiprocessing's spawn); call it under "
+                  '`if __name__ == "__main__":`')
 #: Times a job is started before a worker death fails it.
 ATTEMPTS = 2
 #: Seconds a stopped worker gets to clean up (its writer removes its partial file) before it is
@@ -29,37 +37,31 @@ ATTEMPTS = 2
 STOP_AGAIN, STOP_GRACE = 1.0, 10.0
 
 
-def _stop_here(signum, frame):
-    raise KeyboardInterrupt
+def starting_worker() -> bool:
+    """Whether this process is a pool worker (a worker never calls render_many: only the main script, imported
+    again as the worker starts, can)."""
+    return multiprocessing.current_process().name == WORKER_NAME
 
 
-def _die_with_parent() -> None:
-    """Ask Linux to send this process SIGTERM when its parent dies (nothing elsewhere)."""
-    try:
-        import ctypes
+def _stop_now(signum, frame) -> None:
+    """A stop in a worker: its partial files go and the process ends at once (stopping.hard_stop).
 
-        libc = ctypes.CDLL(None, use_errno=True)
-        libc.prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
-    except (OSError, AttributeError):
-        pass
+    Not unwound: an exception raised at a random point of the worker (inside a queue's lock, a
+    C library's callback) could leave it hung, the parent waiting on it. Its ffmpeg dies with it
+    (stopping.dies_with_parent); nothing else of a worker outlives a job.
+    """
+    from ..stopping import hard_stop
 
-
-def _quiet_unraisable(info) -> None:
-    # A stop that lands in an at-fork handler (while ffmpeg starts) is swallowed there, with a
-    # traceback on stderr; the parent signals again, so the traceback is only noise.
-    if info.exc_type is not None and issubclass(info.exc_type, KeyboardInterrupt):
-        return
-    sys.__unraisablehook__(info)
+    hard_stop(signum)
 
 
-def worker_main(conn, threads: int | None, cores: set[int] | None) -> None:
-    """A pool worker's life: jobs in, statuses out, until told to stop (None) or interrupted."""
+def worker_main(conn, threads: int | None, cores: set[int] | None, parent: int | None = None) -> None:
+    """A pool worker's life: jobs in, statuses out, until told to stop (None) or signalled."""
+    die_with_parent(os.getppid() if parent is None else parent, signal.SIGKILL)  # whatever kills the parent
     run_on_cores(cores)  # before any thread starts: Mesa's and ffmpeg follow it
     os.setpgrp()
-    _die_with_parent()
-    sys.unraisablehook = _quiet_unraisable
     for sig in (signal.SIGTERM, signal.SIGHUP, signal.SIGINT):
-        signal.signal(sig, _stop_here)
+        signal.signal(sig, _stop_now)
     from .worker import prepare_process, render_job
 
     prepare_process(threads)
@@ -69,20 +71,16 @@ def worker_main(conn, threads: int | None, cores: set[int] | None) -> None:
             if job is None:
                 return
             conn.send((job.index, render_job(job)))
-    except (KeyboardInterrupt, EOFError, BrokenPipeError):
+    except (EOFError, BrokenPipeError):
         return
-    finally:
-        # Past this point nothing of ours is half-written: a further signal may end the process.
-        for sig in (signal.SIGTERM, signal.SIGHUP, signal.SIGINT):
-            signal.signal(sig, signal.SIG_DFL)
 
 
 class _Worker:
     def __init__(self, context, threads: int | None, cores: set[int] | None):
         self.cores = cores
         self.conn, child = context.Pipe()
-        self.process = context.Process(target=worker_main, args=(child, threads, cores),
-                                       name="fapplayer-batch-worker")
+        self.process = context.Process(target=worker_main, args=(child, threads, cores, os.getpid()),
+                                       name=WORKER_NAME)
         self.process.start()
         child.close()
         self.job: Job | None = None
@@ -114,8 +112,7 @@ class _Worker:
 
     def remove_partials(self) -> None:
         if self.job is not None:
-            for p in partials_of(self.job.output, self.pid):
-                p.unlink(missing_ok=True)
+            remove_stale_partials_of(self.job.output)  # the dead worker's lock is free, its PID gone
 
 
 class LocalPool:
@@ -169,13 +166,13 @@ class LocalPool:
         """Take a worker's status, or handle its death; True when it has to be replaced."""
         job = w.job
         try:
-            if w.conn.poll():
-                index, status = w.conn.recv()
-                w.job = None
-                done(job, status)
-                return False
-        except (EOFError, OSError):
-            pass
+            received = w.conn.recv() if w.conn.poll() else None
+        except (EOFError, OSError):  # the worker died: its pipe is closed
+            received = None
+        if received is not None:
+            w.job = None
+            done(job, received[1])  # outside the guard: a failure to record it (a full disk) is the batch's
+            return False
         w.process.join(1.0)
         if w.process.exitcode is None:
             return False  # not dead: the pipe only woke us up
@@ -183,6 +180,8 @@ class LocalPool:
         w.remove_partials()
         w.job = None
         code = w.process.exitcode
+        if code == UNGUARDED:
+            raise FapplayerError(UNGUARDED_HINT)
         how = f"signal {-code}" if code < 0 else f"exit code {code}"
         if job.attempts < ATTEMPTS:
             queues.setdefault(job.face_key, deque()).appendleft(job)

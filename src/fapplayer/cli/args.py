@@ -40,11 +40,17 @@ def face_from_args(mesh: str | None, fdp: str | None):
 
 
 def face_inputs(mesh: str | None, fdp: str | None) -> dict[str, str | None]:
-    """The files --face MESH (+ --fdp FDP, or the FDP found beside the mesh) reads, for check_outputs."""
+    """The files --face MESH (+ --fdp FDP, or the FDP found beside the mesh) reads, for check_outputs
+    before the face is loaded (`loaded_face_inputs` has the rest: its MTL, textures, buffers)."""
     from ..face.io.load import fdp_beside
 
     beside = fdp_beside(mesh) if mesh is not None and fdp is None else None
     return {"--face": mesh, "--fdp": fdp if fdp is not None else beside}
+
+
+def loaded_face_inputs(face) -> dict[str, object]:
+    """Every file a loaded face was read from (FaceModel.sources), for check_outputs."""
+    return {f"--face's {what}": path for what, path in face.sources}
 
 
 def parse_expression(text: str) -> tuple[int, float]:
@@ -103,6 +109,7 @@ def batch_items(args: argparse.Namespace) -> list:
 
     outdir = Path(args.output)
     options = item_option_parser(args)
+    own = item_option_parser(argparse.Namespace(**{**vars(args), "face": None, "fdp": None}))
     defaults = batch_settings(options.parse_args([]))
     items = []
     for text in args.inputs:
@@ -112,6 +119,11 @@ def batch_items(args: argparse.Namespace) -> list:
                     settings = batch_settings(options.parse_args(row.options))
                 except FapplayerError as exc:
                     raise FapplayerError(f"options: {exc.reason}", text, row.line) from None
+                given = own.parse_args(row.options)  # what the row itself says, without the batch's defaults
+                for key in ("face", "fdp"):  # a row's relative paths are the manifest's, in its options too
+                    value = getattr(given, key)
+                    if value is not None and not Path(value).is_absolute():
+                        settings[key] = Path(text).parent / value
                 items.append(batch.item_from_row(row, outdir, Path(text), **settings))
             continue
         for stream, name in batch.find_streams([text]):

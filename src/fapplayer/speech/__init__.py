@@ -35,15 +35,16 @@ __all__ = [
 
 def phones_stream(phones: Sequence[Phone], fps: float = 25.0, *, alphabet: str | None = None,
                   expression: tuple[int, float] | None = None, duration: float | None = None,
-                  life: int | None = None) -> FapStream:
-    """The FAP stream of timed phones (alphabet guessed when not given; unknown phonemes in its warnings).
+                  life: int | None = None, max_seconds: float | None = None) -> FapStream:
+    """The FAP stream of timed phones (alphabet guessed when not given; unknown phonemes in its warnings),
+    at most `max_seconds` long (default: coarticulation.length_limit, as for play).
 
     `life`: a seed, to add blinks, gaze, head motion and brow raises (speech/life.py); None: mouth only."""
     if alphabet is None:
         alphabet = guess_alphabet(p.label for p in phones)
     notes: list[str] = []
     segments = to_segments(phones, alphabet, notes)
-    stream = speech_stream(segments, fps, duration=duration, expression=expression)
+    stream = speech_stream(segments, fps, duration=duration, expression=expression, max_seconds=max_seconds)
     stream.warnings.extend(notes)
     if life is not None:
         stream, _ = add_life(stream, speech_cues(segments, stream.duration if duration is None else duration), life)

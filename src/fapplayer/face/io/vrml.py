@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ...errors import FaceFormatError
+from ...errors import FaceFormatError, read_input
 from ...geometry import rotation
 from ..axes import apply, mirrors
 from .meshfile import MeshFile, load_texture
@@ -31,6 +31,8 @@ from ..model import FacePart
 # XML entity bomb (face models hold tens of parts); nesting is bounded by vrmlsyntax.MAX_DEPTH.
 MAX_SHAPES = 10_000
 MAX_VERTICES = 5_000_000
+MAX_FILE_BYTES = 1 << 30  # a 5-million-vertex scene in text, and room to spare
+#: The most a gzipped VRML file may unpack to: far above any face, far below a gzip bomb.
 GUNZIP_LIMIT = 512 * 1024 * 1024
 
 
@@ -169,7 +171,7 @@ def _shape_part(p: Parser, shape: Node, ctx: _Context, name: str, mesh: MeshFile
                 candidates = [p.path.parent / u for u in urls]
                 found = next((c for c in candidates if c.is_file()), candidates[0])
                 texture = load_texture(found, owner=p.path, item=f"part {name} (line {image.line})",
-                                       warnings=mesh.warnings, tga_stored_top_down=True)
+                                       mesh=mesh, tga_stored_top_down=True)
     return FacePart(name=name, role="other", vertices=vertices, faces=faces, uv=uv, uv_faces=uv_faces,
                     texture=texture, color=color)
 
@@ -232,10 +234,7 @@ def read_vrml(path: str | Path) -> MeshFile:
     """Read a VRML97 face model into parts named after their DEF names (the Transform's when it
     holds a single shape, else the Shape's or the geometry's)."""
     path = Path(path)
-    try:
-        raw = path.read_bytes()
-    except OSError as exc:
-        raise FaceFormatError(f"cannot read the VRML file ({exc.strerror})", path) from None
+    raw = read_input(path, FaceFormatError, "a VRML file", limit=MAX_FILE_BYTES)
     if raw[:2] == b"\x1f\x8b":  # gzipped, as .wrz and .wrl.gz files are (told by content, not name)
         raw = _gunzip(raw, path)
     text = raw.decode("utf-8", errors="replace")
