@@ -10,6 +10,10 @@
   are not on the opposite side of a gap (REGION_EXCLUDES): the upper lip never follows a
   lower-lip or jaw point, the lower lip never an upper-lip or nose point, one eyelid never the
   other lid or the other eye.
+- The mouth's inside is not the face's outside: controls on the mouth cavity (a socket's floor
+  riding the jaw, its roof staying with the skull) drive only the cavity, never the chin's or the
+  cheeks' skin a few millimetres away in space (and round the lips along the skin); the lining
+  that follows an inner-lip point moves as the lip does and may.
 - Fixed: a bounding lattice around every part, so far parts (skull, neck) stay put.
 - Extra first-level controls (controls.py): lid-margin vertices that follow their lid FAP in
   proportion to the local opening, and FDP followers on deformed parts.
@@ -28,7 +32,7 @@ from ..face import FaceModel
 from ..geometry import smoothstep
 from ..meshgraph import weld_ids
 from .anatomy import skull_factors
-from .controls import (MARGIN_MARK, clear_of, follower_controls, lid_margin_controls, lid_margins, lining_controls,
+from .controls import (LINED_POINTS, MARGIN_MARK, clear_of, follower_controls, lid_margin_controls, lid_margins, lining_controls,
                        mirror_points, mirror_sample, nearest_index)
 from .lowlevel import NOT_SKIN
 from .regions import (CHEEKS, CORNERS, EARS, JAW, L_BROW, L_LOWER_LID, L_UPPER_LID, LEFT_EYE, LOWER_LIP, NOSE,
@@ -85,6 +89,39 @@ class Rig:
     warnings: list[str] = None  # what the rig could not place (lid controls), one line each
     margins: dict[str, np.ndarray] = None  # lid region -> its visible margin (indices into rest)
     skull_factor: np.ndarray = None  # (n,) share of its DFFD motion each vertex keeps (anatomy)
+
+
+def _cavity_vertices(face: FaceModel, names: list[str], slices: dict[str, slice], weld: np.ndarray) -> np.ndarray:
+    """(n,) bool: the deformed vertices lining the inside of the mouth (a "mouth_cavity" region)."""
+    out = np.zeros(len(weld), bool)
+    for name in names:
+        idx = face.parts[name].regions.get("mouth_cavity")
+        if idx is not None and len(idx):
+            out[slices[name].start + np.asarray(idx, int)] = True
+    # Where the cavity is stitched to the outer skin (at the lips) both copies are one vertex:
+    # it is the skin's, or the seam would open.
+    outside = np.unique(weld[~out])
+    out &= ~np.isin(weld, outside)
+    return out
+
+
+def _inside_sources(face: FaceModel, names: list[str], slices: dict[str, slice], rest: np.ndarray,
+                    control_ids: list[str], control_of: np.ndarray, control_vertex: dict[str, int],
+                    second: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(inside, source): the cavity's vertices (bool, rest) and the controls on it (bool, first
+    level then second) that may drive only the cavity. The lining that follows an inner-lip point
+    moves as the lip does and may drive the outer skin too."""
+    inside = _cavity_vertices(face, names, slices, weld_ids(rest))
+    source = np.zeros(len(np.unique(control_of)) + len(second), bool)
+    for j, cid in enumerate(control_ids):
+        i = control_vertex.get(cid)
+        root = cid.split(MARGIN_MARK)[0]
+        if i is not None and inside[i] and not (MARGIN_MARK in cid and root in LINED_POINTS):
+            source[control_of[j]] = True
+    if len(second):
+        from scipy.spatial import cKDTree
+        source[len(source) - len(second):] = inside[cKDTree(rest).query(second)[1]]
+    return inside, source
 
 
 #: Width of the blend outside a region, as a fraction of the mouth width MW0.
@@ -236,16 +273,38 @@ def build_rig(face: FaceModel, eyes: dict[str, tuple[np.ndarray, float]], cache:
     k = len(controls)
     second_groups, vertex_groups, region_sources = [], [], {}
     sregion = np.array(second_region, dtype=object)
+    # The mouth's inside is not the face's outside: a control on the cavity lies a few mm behind
+    # the chin's or the cheek's skin in space but far from it along the skin, so it never drives
+    # skin outside the cavity (a socket floor riding the jaw held the chin still while the lower
+    # lip was pulled down).
+    inside, inside_source = _inside_sources(face, names, slices, rest, control_ids, control_of, control_vertex, second)
+
+    def split(groups: list, targets: np.ndarray, sources: np.ndarray, target_inside: np.ndarray) -> np.ndarray:
+        """Targets outside the cavity take no source on it; returns the outside targets' sources."""
+        out, within = targets[~target_inside], targets[target_inside]
+        outside_sources = sources[~inside_source[sources]]
+        if len(out):
+            groups.append(dffd.ControlGroup(targets=out, sources=outside_sources))
+        if len(within):
+            groups.append(dffd.ControlGroup(targets=within, sources=sources))
+        return outside_sources
+
     for r in REGIONS:
         own = np.flatnonzero(sregion == r)
         if len(own):
             src = np.flatnonzero([not REGION_SOURCES[r].isdisjoint(m) for m in members])
-            second_groups.append(dffd.ControlGroup(targets=own, sources=src))
+            split(second_groups, own, src, inside_source[k + own])
         if r in regions and len(regions[r]):
             first = np.flatnonzero([REGION_EXCLUDES[r].isdisjoint(m) for m in members])
             shared = np.flatnonzero(np.isin(sregion, (r,) + REGION_SHARES.get(r, ())))
-            vertex_groups.append(dffd.ControlGroup(targets=regions[r], sources=np.concatenate([first, k + shared])))
-            region_sources[r] = vertex_groups[-1].sources
+            region_sources[r] = split(vertex_groups, regions[r], np.concatenate([first, k + shared]), inside[regions[r]])
+    if inside_source.any():  # the rest of the skin, outside the cavity, likewise
+        rest_second = np.flatnonzero((sregion == "rest") & ~inside_source[k:])
+        if len(rest_second):
+            second_groups.append(dffd.ControlGroup(targets=rest_second, sources=np.flatnonzero(~inside_source[:k])))
+        free_outside = np.flatnonzero(~taken & ~inside)
+        if len(free_outside):
+            vertex_groups.append(dffd.ControlGroup(targets=free_outside, sources=np.flatnonzero(~inside_source)))
 
     everything = np.concatenate([p.vertices for p in face.parts.values()])
     lattice = dffd.bounding_lattice(everything)
