@@ -220,15 +220,17 @@ def test_lashes_tip_with_their_lid_round_the_eyeball():
     assert np.median(now[sel, 2] - translated[sel, 2]) < -0.05 * np.linalg.norm(offset[sel], axis=1).mean()
 
 
-def test_brows_move_the_skin_above_them_but_not_the_upper_forehead(anim):
+def test_brows_move_the_skin_above_them_less_and_less_up_to_the_hairline(anim):
     fp = anim.face.positions()
     pose = anim.pose(values(f31=300, f32=300, f33=300, f34=300, f35=300, f36=300))
     step = 300 * anim.face.fapu.ENS
     motion = np.linalg.norm(skin(anim, pose) - anim.rig.rest, axis=1)
     top = max(fp[p][1] for p in ("4.1", "4.2", "4.3", "4.4", "4.5", "4.6"))
     hair = fp["11.1"][1] if "11.1" in fp else anim.rig.rest[:, 1].max()
-    upper = anim.rig.rest[:, 1] > top + 0.5 * (hair - top)
-    assert motion[upper].max() < 1e-9 * step + 1e-12
+    y = anim.rig.rest[:, 1]
+    assert motion[y >= hair].max() < 1e-9 * step + 1e-12  # the scalp stays
+    upper = (y > top + 0.5 * (hair - top)) & (y < hair)
+    assert motion[upper].max() < 0.6 * step  # the upper forehead follows less than half way
     just_above = (anim.rig.rest[:, 1] > top) & (anim.rig.rest[:, 1] < top + 0.1 * (hair - top))
     assert motion[just_above].max() > 0.3 * step
 

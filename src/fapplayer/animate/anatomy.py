@@ -33,8 +33,11 @@ Rules (each falls back to the plain DFFD with one warning where a face lacks wha
   `idx_to_rigid_verts`; else temples, beside the eyes beyond their outer corners by 0.1 ES0,
   above the corners and in front of the ears, and the nose bridge between the inner corners,
   above them) take no DFFD motion, except near an ear point, which ear FAPs move. Above the
-  brows the DFFD motion fades out (smoothstep) from the top of the brows to half way up to
-  the hairline (11.1, else the top of the skin): the upper forehead does not follow a brow.
+  brows the DFFD motion fades out (smoothstep) from the top of the brows to the hairline
+  (11.1, else the top of the skin): the frontalis lifts the forehead's skin less and less
+  towards its insertion in the scalp, and the scalp does not follow a brow. (ICT's sculpted
+  browOuterUp moves the forehead 0.62, 0.38, 0.12 and 0.07 cm at 0.25, 1.25, 2.5 and 3.5 cm
+  above the brows, 5 cm below the hairline; this fade gives 0.55, 0.35, 0.13 and 0.03.)
 - **Neck.** A head turn (48-50) turns each skin vertex about 7.1 by a share of the angle: 1
   above the neck's top (the jaw line, and at the back 7.1's height, whichever is lower), 0 at
   the neck's base (the lowest skin) and its lowest 10 %, smoothstep in between: the neck
@@ -72,6 +75,7 @@ BEHIND = 0.1  # MW0 behind the condyles where the jaw's pull has ended
 NECK_BASE = 0.1  # share of the neck's height, from its base, that a head turn leaves in place
 TEMPLE_OUT = 0.1  # ES0 beyond the outer eye corners where the temples begin
 EAR_REACH = 0.35  # ES0 around an ear point that ear FAPs may move
+FOREHEAD_FADE = 1.0  # share of the way from the brows' top to the hairline where the fade ends
 LID_FULL, LID_END, LID_SIDE = 1.2, 1.7, 0.7  # eyeball radii: the lid slide's reach
 
 
@@ -291,7 +295,7 @@ def skull_factors(face: FaceModel, rest: np.ndarray, parts: list[str], slices: d
     if brows:
         top = max(brows)
         hair = fp["11.1"][1] if "11.1" in fp else float(rest[:, 1].max())
-        mid = top + 0.5 * (hair - top)
+        mid = top + FOREHEAD_FADE * (hair - top)
         if mid > top:
             fade = 1.0 - smoothstep((rest[:, 1] - top) / (mid - top))
             lids = np.zeros(n, bool)
