@@ -44,6 +44,24 @@ def test_a_corner_slides_round_the_teeth(anim):
     assert abs(moved(anim, values(f6=200.0, f7=200.0), "2.2")[0]) < 1e-9
 
 
+def test_a_pushed_lip_goes_forward_as_a_body_and_a_rolled_one_rolls(anim):
+    c = load_constants()
+    mns = anim.face.fapu.MNS
+    step = 300.0 * mns
+    for push, mid, outer, side in ((16, "2.3", "8.2", "2.8"), (17, "2.2", "8.1", "2.6")):
+        v = values(**{f"f{push}": 300.0})
+        assert moved(anim, v, mid)[2] == pytest.approx(step, rel=1e-9)
+        assert moved(anim, v, outer)[2] == pytest.approx(c["lip_outer_push"] * step, rel=0.05)
+        assert moved(anim, v, side)[2] > 0.5 * step  # the whole lip, not its middle alone
+        assert moved(anim, v, "2.4")[2] > 0.1 * step  # the corners come along (o, u, a pucker)
+        drawn = values(**{f"f{push}": -300.0})
+        assert moved(anim, drawn, outer)[2] == pytest.approx(-c["lip_outer"] * step, rel=0.05)
+    # Both pushed: the lips protrude as a whole, neither side point beyond twice the middle.
+    both = values(f16=300.0, f17=300.0)
+    for p in ("2.6", "2.8", "8.5", "8.7"):
+        assert 0.5 * step < moved(anim, both, p)[2] < 1.5 * step, p
+
+
 def test_the_mouth_shifts_as_a_whole_only_when_both_corners_do(anim):
     mw = anim.face.fapu.MW
     shift = moved(anim, values(f6=150.0, f7=-150.0, f53=150.0, f54=-150.0), "2.2")  # both to the face's left

@@ -34,11 +34,13 @@ OUT = ROOT / "src" / "fapplayer" / "animate" / "data" / "open_axes.json"
 GRIDS = {
     "lip_side": [0.4, 0.6, 0.8, 1.0, 1.2],
     "lip_outer": [0.2, 0.4, 0.6, 0.8],
+    "lip_outer_push": [0.6, 0.8, 1.0, 1.2],
     "crease_lid": [0.0, 0.25, 0.5, 0.75, 1.0],
     "crease_brow": [0.3, 0.5, 0.7, 0.9],
     "cheek_lift": [0.0, 0.25, 0.5, 0.75],
     "cheek_forward": [0.0, 0.2, 0.4, 0.6],
     "corner_thrust": [0.0, 0.25, 0.5, 0.75],
+    "corner_lip": [0.0, 0.3, 0.6, 0.9],
     "brow_spread": [0.0, 0.15, 0.3, 0.45],
     "squint_in": [0.0, 0.3, 0.6, 0.9, 1.2],
 }

@@ -8,8 +8,8 @@ Per frame, in this order:
 2. Translation FAPs move their feature points by value x FAPU along the standard's direction.
    Anatomy gives the axes no FAP of a point carries and moves the points no FAP moves
    (openaxes.py: corners round the teeth, the lips as a band, brows on the forehead, lids with
-   the gaze..., its shares in data/open_axes.json); protrusion pushes the whole lip
-   (lips.Lips.push). Then the sent FAPs' axes are set exactly where each point will end after
+   the gaze, a pushed lip forward as a body and its corners with it..., its shares in
+   data/open_axes.json). Then the sent FAPs' axes are set exactly where each point will end after
    the jaw's turn (exact.py: a sent FAP defines its point's axis, the chin's and the lips'
    relative to the jaw), and where tissue stops them points stop: lids closing past each
    other (lids.Lids.stop), inner lips driven into each other or behind the teeth
@@ -17,8 +17,8 @@ Per frame, in this order:
 3. The two-level DFFD (rig.py) moves the skin: first level the face's feature points plus
    lid-margin controls (which follow their lid FAP in proportion to the local opening, so a lid
    closes along its whole margin), second level skin samples per region (lips, jaw, lids, rest),
-   grouped so regions stay apart; faces without regions get them derived from their feature
-   points. The skull's vertices take none of it and the upper forehead fades out of it
+   grouped so regions stay apart (and the mouth's inside apart from the face's outside); faces
+   without regions get them derived from their feature points. The skull's vertices take none of it and the forehead fades out of it up to the hairline
    (anatomy.skull_factors, folded into the matrix).
 4. The jaw (jaw.py, its rules in anatomy.py): open_jaw turns the mandible about the hinge
    through the condyles (placed in front of the ears) so that 2.1 drops by value x MNS; thrust

@@ -2,7 +2,7 @@
 
 A thin composition of named parts, each built once per face with a per-frame method, run in the
 order the package docstring gives: lids (stop), jaw (motion), the controls (FAPs, soft chin,
-lips' push, the open axes' anatomy), their sent axes exact with the lips' and brows' stops
+the open axes' anatomy), their sent axes exact with the lips' and brows' stops
 (exact.py), the DFFD, jaw (skin), brows (furrows), eyeballs, lids (slide, keep on the eyes), head (rigid parts), jaw (teeth), lashes, tongue, head
 (turn).
 """
@@ -121,7 +121,7 @@ class Animator:
         self.jaw = Jaw(face, self.rig, self.hinge, self.motion, units, parts)
         #: The jaw's share of each deformed vertex (None without a hinge).
         self.jaw_share = self.jaw.share
-        self.lips = Lips(face, self.rig, units)
+        self.lips = Lips(face, self.rig, units, self.jaw.share)
         self.exact = ExactAxes(self.rig, self.jaw, self.jaw.share, face.fapu)
         self.open_axes = OpenAxes(face, self.rig, self.eyes)
         self.brows = Brows(face, self.rig)
@@ -249,7 +249,6 @@ class Animator:
         own = self._own
         np.copyto(own, dq)
         self.open_axes.add(v, dq)
-        self.lips.push(v, dq)
         self.exact.resolve(dq, own, v, sent, jaw, self._stops)
         self.rig.deformer.deform(dq, out=buffer[: self._n_deformed])
         self.jaw.turn_skin(buffer, jaw, v)

@@ -5,8 +5,8 @@ axis, alone or combined, and anatomy decides only what no sent FAP defines.
 filled from its partner by the fill options, or given by a FAP 1/FAP 2 profile); a caller that
 gives no mask sends the FAPs whose value is not 0 (`sent_faps`).
 
-Per frame, after the controls' displacements are known (the FAPs, the anatomy of the open axes,
-the lips' push) and the jaw's motion: each control is taken to where it will end after the jaw
+Per frame, after the controls' displacements are known (the FAPs, the anatomy of the open axes)
+and the jaw's motion: each control is taken to where it will end after the jaw
 turns the skin by its share (a control on the chin turns fully, one on the cheek in part, one on
 the upper lip not at all), its sent axes are set exactly, the lips' stops act there, and the
 control's displacement before the turn is solved back from it. So the chin lands where 3, 14 and

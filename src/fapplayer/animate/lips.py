@@ -1,8 +1,8 @@
-"""The lips: protrusion of the whole lip, and the stops that keep the inner lips from crossing
-each other or sinking behind the teeth (the depth the corner FAPs lack is openaxes.py's).
+"""The lips: the stops that keep the inner lips from crossing each other or sinking behind the
+teeth (a lip's depth as a body, pushed out or rolled in, is openaxes.py's, as is the depth the
+corner FAPs lack).
 
-The push acts on the first-level control displacements (dq); the stops on where the controls end
-(exact.ExactAxes.resolve), before the DFFD moves the skin.
+The stops act on where the controls end (exact.ExactAxes.resolve), before the DFFD moves the skin.
 """
 from __future__ import annotations
 
@@ -11,25 +11,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..face import FaceModel
-from .fap_numbers import PUSH_B_LIP, PUSH_T_LIP
 from .jaw import JawMotion
 from .rig import Rig
 
-#: Share of lip protrusion (FAPs 16, 17) the lip's side points and its corners take.
-LIP_PUSH_SIDE, LIP_PUSH_CORNER = 0.8, 0.3
 #: How far apart (in MNS0, beyond their rest gap) two lips are no longer pressed together.
 LIP_CONTACT = 0.1
 #: How far (MNS0) below the upper incisors' edge a lip still meets the upper teeth.
 TEETH_BAND = 0.1
-
-
-@dataclass(frozen=True)
-class LipPush:
-    """A protrusion FAP and the controls it pushes forward, each by its share."""
-
-    fap: int
-    idx: np.ndarray  # control indices
-    push: np.ndarray  # (k, 3) displacement per unit value
 
 
 @dataclass(frozen=True)
@@ -40,6 +28,7 @@ class LipPair:
     lower: int
     rest_upper: np.ndarray  # (3,) at rest
     rest_lower: np.ndarray
+    lower_share: float = 0.0  # the jaw's share at the lower one (its thrust and shift carry it that far)
 
 
 @dataclass(frozen=True)
@@ -58,29 +47,17 @@ class TeethStop:
 class Lips:
     """The lips of one face, set up once per face."""
 
-    def __init__(self, face: FaceModel, rig: Rig, units: np.ndarray):
+    def __init__(self, face: FaceModel, rig: Rig, units: np.ndarray, jaw_share: np.ndarray | None = None):
+        """`jaw_share`: the jaw's share of each deformed vertex (jaw.Jaw.share), None without a hinge."""
         fp = face.positions()
         index = {fid: int(rig.control_of[i]) for i, fid in enumerate(rig.control_ids)}
-        # Lip protrusion (16, 17) pushes the whole lip forward, not its inner midpoint alone: the
-        # outer midpoint as much, the other lip points by LIP_PUSH_SIDE, the corners by
-        # LIP_PUSH_CORNER. Forward only: a lip drawn back (f, v) is its inner edge tucked under
-        # the teeth, the outer lip stays.
-        self.pushes: list[LipPush] = []
-        for k, mid, outer, sides in ((PUSH_B_LIP, "2.3", "8.2", ("2.8", "2.9", "8.7", "8.8")),
-                                     (PUSH_T_LIP, "2.2", "8.1", ("2.6", "2.7", "8.5", "8.6", "8.9", "8.10"))):
-            if mid not in fp:
-                continue
-            pairs = [(outer, 1.0)] + [(q, LIP_PUSH_SIDE) for q in sides] + [
-                (q, LIP_PUSH_CORNER) for q in ("2.4", "2.5", "8.3", "8.4")]
-            pairs = [(index[p], share) for p, share in pairs if p in index]
-            if pairs:
-                self.pushes.append(LipPush(k, np.array([i for i, _ in pairs]),
-                                           np.outer([w for _, w in pairs], units[k - 1])))
         self._contact = LIP_CONTACT * face.fapu.MNS * 1024.0
         self.pairs: list[LipPair] = []
         for up, lo in (("2.2", "2.3"), ("2.7", "2.9"), ("2.6", "2.8")):
             if up in index and lo in index and index[up] != index[lo]:
-                self.pairs.append(LipPair(index[up], index[lo], fp[up].copy(), fp[lo].copy()))
+                vertex = rig.control_vertex.get(lo)
+                share = float(jaw_share[vertex]) if jaw_share is not None and vertex is not None else 0.0
+                self.pairs.append(LipPair(index[up], index[lo], fp[up].copy(), fp[lo].copy(), share))
         # The inner midpoints stay in front of the teeth they face: the upper lip and a lower lip
         # raised to the upper incisors' edge (f, v) in front of the upper teeth (9.10), the lower
         # lip below the lower incisors' edge in front of the lower teeth (9.11, which ride with it).
@@ -88,12 +65,6 @@ class Lips:
         if all(p in index for p in ("2.2", "2.3")) and all(p in fp for p in ("9.10", "9.11")):
             self.teeth = TeethStop(index["2.2"], index["2.3"], fp["2.2"].copy(), fp["2.3"].copy(), fp["9.10"].copy(),
                                    fp["9.11"].copy(), TEETH_BAND * face.fapu.MNS * 1024.0)
-
-    def push(self, v: np.ndarray, dq: np.ndarray) -> None:
-        """Protrusion FAPs push their whole lip forward (in place on the controls' dq)."""
-        for p in self.pushes:
-            if v[p.fap - 1] > 0:
-                dq[p.idx] += v[p.fap - 1] * p.push
 
     def stop(self, final: np.ndarray, jaw: JawMotion, dq: np.ndarray, exact: np.ndarray) -> None:
         """On the controls' final positions (after the jaw's turn, sent axes exact): inner lips
@@ -110,11 +81,12 @@ class Lips:
         if jaw.angle and not exact[lo, 2]:
             # Lips pressed together (p, b, m over a slightly open jaw) stay pressed together: the
             # lower one keeps its depth before the turn, fading out as the lips part by
-            # LIP_CONTACT MNS0 beyond their rest gap.
+            # LIP_CONTACT MNS0 beyond their rest gap. Only the turn's swing is undone: the jaw's
+            # thrust still carries it (the sculpted jawForward moves 2.8 0.90 cm with 2.3's 0.92).
             parted = (final[up, 1] - final[lo, 1]) - (pair.rest_upper[1] - pair.rest_lower[1])
             contact = 1.0 - min(max(parted / self._contact, 0.0), 1.0)
             if contact > 0:
-                unturned = pair.rest_lower[2] + dq[lo, 2]
+                unturned = pair.rest_lower[2] + dq[lo, 2] + pair.lower_share * jaw.shift[2]
                 final[lo, 2] += contact * (unturned - final[lo, 2])
         overlap = final[lo, 1] - final[up, 1]
         if overlap > 0:

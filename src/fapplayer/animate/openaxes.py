@@ -19,8 +19,12 @@ expressions left out of the fit):
 - **shift**: the lips move sideways as a whole only when both corners do: the midline points
   take sign x sqrt(a b) of the corners' motions a, b along x when they have one sign, else 0.
 - **lip depth**: the inner lip's side points take `lip_side` of their midpoint's depth (2.3 for
-  the lower lip, 2.2 for the upper), the outer lip's midpoint `lip_outer` of it and its side
-  points both shares: a lip pressed or rolled in moves in depth as a whole.
+  the lower lip, 2.2 for the upper), the outer lip's midpoint a share of it and its side points
+  both shares: pushed out (16, 17 above 0) a lip goes forward as a body, its outer contour by
+  `lip_outer_push` (the sculpted mouthClose, jawForward, mouthShrugLower: 0.95); drawn in it
+  rolls over the teeth, its outer contour by `lip_outer`. A corner comes forward with the lips
+  by `corner_lip` of their mean protrusion (the lip is a band between its corners; a pucker
+  brings them along).
 - **follow**: points no FAP moves follow their neighbours: the lower lid's cheek edge (3.9) half
   its lid's point and half the cheekbone (5.3); the lid's crease (3.13) `crease_lid` of its lid
   and `crease_brow` of the brow's middle; the bow's peaks (8.9, 8.10) the outer lip's midpoint and
@@ -176,13 +180,18 @@ class OpenAxes:
                 if corner in slope:
                     terms.append(Term(q, X, corner, X, s))
                     terms.append(Term(q, Z, corner, X, s * slope[corner]))
-        # lip depth: with the inner midpoint's depth (FAPs 16, 17).
+        # lip depth: with the inner midpoint's depth (FAPs 16, 17); pushed out, the lip goes as a
+        # body (its outer contour by lip_outer_push), drawn in it rolls (by lip_outer); the
+        # corners take corner_lip of the two lips' mean depth.
         for mid, lip, outer in (("2.3", LOWER_LIP, "8.2"), ("2.2", UPPER_LIP, "8.1")):
             for q in lip:
                 if q == mid:
                     continue
-                share = c["lip_outer"] if q == outer else c["lip_side"] * (c["lip_outer"] if q.startswith("8") else 1.0)
-                terms.append(Term(q, Z, mid, Z, share))
+                for part, outer_share in ((1, c["lip_outer_push"]), (-1, c["lip_outer"])):
+                    share = outer_share if q == outer else c["lip_side"] * (outer_share if q.startswith("8") else 1.0)
+                    terms.append(Term(q, Z, mid, Z, share, part=part))
+            for p in slope:
+                terms.append(Term(p, Z, mid, Z, 0.5 * c["corner_lip"], part=1))
         # follow: points no FAP moves.
         for axis in (X, Y, Z):
             terms += [Term("3.9", axis, "3.3", axis, 0.5), Term("3.9", axis, "5.3", axis, 0.5),
