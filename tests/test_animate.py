@@ -67,9 +67,10 @@ def translation_faps(anim: Animator) -> list[int]:
 
 #: Points whose FAPs anatomy moves off their axis too (openaxes.py, bounded by 1.5x the step):
 #: the jaw turns (the chin swings back), corners slide round the teeth, lids slide round the
-#: eyeball, brows slide on the forehead and spread, a rising cheekbone bunches forward.
+#: eyeball, brows slide on the forehead and spread, a rising cheekbone bunches forward, a puffed
+#: cheek bulges along its normal.
 OFF_AXIS_POINTS = {"2.1", "2.4", "2.5", "8.3", "8.4", "3.1", "3.2", "3.3", "3.4", "4.1", "4.2", "4.3", "4.4",
-                   "4.5", "4.6", "5.3", "5.4"}
+                   "4.5", "4.6", "5.1", "5.2", "5.3", "5.4"}
 
 
 #: Inner-lip FAPs whose positive values close lips that touch at neutral: tested opening.

@@ -62,6 +62,22 @@ def test_a_pushed_lip_goes_forward_as_a_body_and_a_rolled_one_rolls(anim):
         assert 0.5 * step < moved(anim, both, p)[2] < 1.5 * step, p
 
 
+def test_the_cheek_beside_the_mouth_goes_with_its_corner_and_a_puff_bulges_along_the_skin(anim):
+    c = load_constants()
+    mns, mw, es = anim.face.fapu.MNS, anim.face.fapu.MW, anim.face.fapu.ES
+    up = moved(anim, values(f59=300.0), "5.1")  # the outer corner raised (a smile)
+    assert up[1] == pytest.approx(c["cheek_corner"] * 300.0 * mns, rel=0.05)
+    out = moved(anim, values(f53=200.0), "5.1")  # stretched out: carried out and back round the face
+    assert out[0] == pytest.approx(c["cheek_side"] * 200.0 * mw, rel=0.05) and out[2] < 0
+    for k, cheek, sign in ((39, "5.1", 1.0), (40, "5.2", -1.0)):
+        puff = moved(anim, values(**{f"f{k}": 200.0}), cheek)
+        assert sign * puff[0] == pytest.approx(200.0 * es, rel=1e-9)  # its own axis, exactly
+        assert puff[2] > 0.3 * 200.0 * es  # and forward: a cheek puffs out along its normal
+        # A cheek the corner carries out is not puffed: no bulge beyond the corner's slide.
+        carried = values(**{f"f{k}": 200.0 * c["cheek_side"] * mw / es, f"f{k + 14}": 200.0})
+        assert moved(anim, carried, cheek)[2] < 0
+
+
 def test_the_mouth_shifts_as_a_whole_only_when_both_corners_do(anim):
     mw = anim.face.fapu.MW
     shift = moved(anim, values(f6=150.0, f7=-150.0, f53=150.0, f54=-150.0), "2.2")  # both to the face's left

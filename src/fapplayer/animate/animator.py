@@ -248,7 +248,7 @@ class Animator:
         dq = self.motion.displacements(v, out=self._dq)
         own = self._own
         np.copyto(own, dq)
-        self.open_axes.add(v, dq)
+        self.open_axes.add(v, dq, sent)
         self.exact.resolve(dq, own, v, sent, jaw, self._stops)
         self.rig.deformer.deform(dq, out=buffer[: self._n_deformed])
         self.jaw.turn_skin(buffer, jaw, v)

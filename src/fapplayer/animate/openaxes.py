@@ -30,7 +30,13 @@ expressions left out of the fit):
   and `crease_brow` of the brow's middle; the bow's peaks (8.9, 8.10) the outer lip's midpoint and
   side point by their place between them.
 - **cheek**: the cheek (5.1) rises `cheek_lift` of the cheekbone's lift (5.3), and a rising
-  cheek bunches forward by `cheek_forward` of its rise.
+  cheek bunches forward by `cheek_forward` of its rise. Beside the mouth it goes with the outer
+  corner (8.3, else 2.4): up and down by `cheek_corner` of the corner's motion (the sculpted
+  mouthFrown, mouthUpperUp, mouthLeft: 5.1 moves 0.97, 1.76 and 1.04 as far as 8.3 does), and
+  sideways by `cheek_side` of it, sliding round the face by its horizontal profile's slope.
+- **puff**: a cheek that moves out beyond what its corner carries it (a sent puff FAP, 39 or
+  40, less `cheek_side` of the corner's lateral motion) bulges along the skin's normal there: its
+  vertical and forward motion are that excess times the normal's y and z over its lateral part.
 - **chin**: the chin's boss (2.10) goes up and down `chin_follow` as far as the outer lower lip
   (8.2) does, relative to the jaw, where its own FAP is not sent: a lower lip pulled down takes
   the skin under it along instead of bulging out over it (and showing its inner side).
@@ -97,6 +103,25 @@ class Term:
     part: int = 0
 
 
+#: A puff's bulge off its axis is at most this many times its lateral part (a cheek that faces
+#: forward would otherwise turn a small lateral step into a large one).
+PUFF_MOST = 1.4
+
+
+@dataclass(frozen=True)
+class Puff:
+    """A cheek's puff: its FAP (index), lateral displacement per unit value, the corner's lateral
+    displacement it is carried by (68,), its controls and gains, and its normal's (y, z) per unit
+    lateral bulge."""
+
+    fap: int
+    unit: float
+    corner: np.ndarray
+    controls: np.ndarray
+    gains: np.ndarray
+    ratio: np.ndarray
+
+
 class OpenAxes:
     """The rules of the module docstring for one face, set up once: `add(v, dq)` per frame."""
 
@@ -125,6 +150,7 @@ class OpenAxes:
         self._gaze(index, eyes, c)
         self._features = np.zeros(2 * N_FAPS)
         self._shift = self._shift_setup(index, len(rig.controls))
+        self._puffs = self._puff_setup(index, skin, c)
 
     # ------------------------------------------------------------------ set-up
     def side(self, fid: str) -> float:
@@ -201,6 +227,12 @@ class OpenAxes:
                 terms += [Term("8.10", axis, "8.1", axis, 1.0 - t), Term("8.10", axis, "8.5", axis, t)]
         # cheek; the chin's boss under the lower lip.
         terms.append(Term("5.1", Y, "5.3", Y, c["cheek_lift"]))
+        mouth_corner = "8.3" if "8.3" in fp else "2.4"
+        if "5.1" in fp and mouth_corner in fp:
+            terms.append(Term("5.1", Y, mouth_corner, Y, c["cheek_corner"]))
+            terms.append(Term("5.1", X, mouth_corner, X, c["cheek_side"]))
+            cheek_slope = self._profile_slope(skin, "5.1", X, 0.2 * mw0)
+            terms.append(Term("5.1", Z, mouth_corner, X, c["cheek_side"] * cheek_slope))
         terms.append(Term("5.3", Z, "5.3", Y, c["cheek_forward"]))
         terms.append(Term("5.1", Z, "5.3", Y, c["cheek_forward"] * c["cheek_lift"]))
         terms.append(Term("2.10", Y, "8.2", Y, c["chin_follow"]))
@@ -270,13 +302,44 @@ class OpenAxes:
         rows = [self._source_row(p, X, 0)[:N_FAPS] * (self.side(p) or 1.0) for p in ("2.4", "2.5") if p in self._fp]
         return (np.array(targets, int), np.array(rows)) if len(rows) == 2 and targets else None
 
+    def _puff_setup(self, index, skin: np.ndarray, c: dict[str, float]) -> list[Puff]:
+        """Per cheek (5.1, 5.2) with a puff FAP: its controls and its skin's normal, in the lateral frame."""
+        from scipy.spatial import cKDTree
+
+        out = []
+        tree = cKDTree(skin) if len(skin) else None
+        normals = None
+        for cheek, corner in (("5.1", "8.3" if "8.3" in self._fp else "2.4"), ("5.2", "8.4" if "8.4" in self._fp else "2.5")):
+            puff = [f for f in FAPS if f.kind == "translation" and f.feature_point == cheek and abs(f.direction[X]) > 0]
+            if cheek not in self._fp or corner not in self._fp or not puff or cheek not in index or tree is None:
+                continue
+            if normals is None:
+                surface = max((p for p in self.face.parts.values() if p.role == "skin"), key=lambda p: len(p.vertices))
+                normals = surface.vertex_normals()
+            n = normals[tree.query(self._fp[cheek])[1]]
+            ratio = np.array([0.0, n[Y], n[Z]]) / max(abs(float(n[X])), 1e-9)
+            ratio *= min(1.0, PUFF_MOST / max(float(np.linalg.norm(ratio)), 1e-9))
+            f = puff[0]
+            corner_row = self._source_row(corner, X, 0)[:N_FAPS]  # lateral, outward +
+            out.append(Puff(f.number - 1, float(f.direction[X] * self._units[f.number - 1]) * (self.side(cheek) or 1.0),
+                            c["cheek_side"] * corner_row, np.array([i for i, _ in index[cheek]], int),
+                            np.array([g for _, g in index[cheek]]), ratio))
+        return out
+
     # ------------------------------------------------------------------ per frame
-    def add(self, v: np.ndarray, dq: np.ndarray) -> None:
-        """Add the open axes' anatomy for FAP values `v` to the controls' displacements `dq`."""
+    def add(self, v: np.ndarray, dq: np.ndarray, sent: np.ndarray | None = None) -> None:
+        """Add the open axes' anatomy for FAP values `v` (`sent`: which were sent, 68 bools; None:
+        those not 0) to the controls' displacements `dq`."""
         f = self._features
         np.maximum(v, 0.0, out=f[:N_FAPS])
         np.minimum(v, 0.0, out=f[N_FAPS:])
         dq += (self._matrix @ f).reshape(dq.shape)
+        for p in self._puffs:
+            # A cheek that moves out beyond what the mouth's corner carries it is puffed: the skin
+            # bulges along its normal (the FAP gives the lateral part). Only a sent puff says so.
+            if (v[p.fap] != 0 if sent is None else sent[p.fap]):
+                excess = v[p.fap] * p.unit - p.corner @ v
+                dq[p.controls] += excess * p.gains[:, None] * p.ratio
         if self._shift is not None:
             targets, rows = self._shift
             a, b = rows @ v  # the corners' motion along the face's x
