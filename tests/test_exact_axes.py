@@ -9,6 +9,7 @@ from conftest import named_face
 
 from fapplayer.animate import Animator
 from fapplayer.animate.exact import sent_faps
+from fapplayer.animate.openaxes import load_constants
 from fapplayer.mpeg4 import FAPS
 from fapplayer.stream import FapStream
 
@@ -57,14 +58,19 @@ def test_a_sent_thrust_puts_the_chin_exactly_where_3_and_14_say(anim):
 
 def test_what_the_jaw_carries_gets_the_chins_drop_plus_its_own_faps_not_the_levers(anim):
     mns = anim.face.fapu.MNS
-    for v in (values(f3=800.0), values(f3=800.0, f5=-150.0, f52=60.0), values(f3=1200.0, f14=-600.0, f5=-300.0)):
+    follow = load_constants()["chin_follow"]
+    for v in (values(f3=800.0), values(f3=800.0, f5=-150.0, f52=60.0), values(f3=1200.0, f14=-600.0, f5=-300.0),
+              values(f3=800.0, f18=40.0, f52=-100.0)):
         pose = anim.pose(v)
         chin = moved(anim, pose, "2.1")
         for fid, own in (("2.3", 5), ("8.2", 52), ("2.8", 10), ("8.7", 57), ("2.10", 18)):
             if fid not in anim.face.feature_points:
                 continue
             d = moved(anim, pose, fid)
-            assert d[1] == pytest.approx(chin[1] + v[own - 1] * mns, abs=1e-9), (fid, v[[2, 13, own - 1]])
+            # Its own FAP when sent; else anatomy's share on top of the chin's (the chin's boss
+            # follows the outer lower lip), never the jaw's lever.
+            extra = v[own - 1] if v[own - 1] or fid != "2.10" else follow * v[52 - 1]
+            assert d[1] == pytest.approx(chin[1] + extra * mns, abs=1e-9), (fid, v[[2, 13, own - 1]])
 
 
 def test_a_sent_corner_keeps_its_place_on_its_axes_when_the_jaw_opens(anim):

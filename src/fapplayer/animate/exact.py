@@ -12,7 +12,9 @@ the upper lip not at all), its sent axes are set exactly, the lips' stops act th
 control's displacement before the turn is solved back from it. So the chin lands where 3, 14 and
 15 put it, and a point the jaw carries gets on its own axes just the chin's displacement plus its
 own FAPs (the lower-lip and chin FAPs are relative to the jaw), never the extra drop the jaw's
-lever would give a lip ahead of the chin; a corner sent up stays up however far the jaw opens.
+lever would give a lip ahead of the chin; where its own FAP is not sent, the chin's displacement
+plus what anatomy adds (the chin's boss following a lip pulled down, which would otherwise fold
+over it); a corner sent up stays up however far the jaw opens.
 """
 from __future__ import annotations
 
@@ -45,6 +47,7 @@ class ExactAxes:
         # axis_faps[c, a, k]: FAP k+1 defines axis a of control c when sent (its own FAP, or for
         # a point the jaw carries the jaw's FAP on an axis the point has a FAP of its own on).
         axis_faps = np.zeros((n, 3, N_FAPS), bool)
+        jaw_faps = np.zeros((n, 3, N_FAPS), bool)
         carried = np.zeros(n, bool)
         jaw_axis = {_axis(FAPS[k - 1].direction): k for k in JAW_FAPS}
         for j, cid in enumerate(rig.control_ids):
@@ -56,9 +59,12 @@ class ExactAxes:
                 carried[c] = True
                 for f in own:
                     a = _axis(f.direction)
-                    if a in jaw_axis:
-                        axis_faps[c, a, jaw_axis[a] - 1] = True
+                    if a in jaw_axis and f.number != jaw_axis[a]:
+                        jaw_faps[c, a, jaw_axis[a] - 1] = True
         self.axis_faps = axis_faps.reshape(n * 3, N_FAPS)
+        # A point the jaw carries whose own FAP on an axis is not sent still goes exactly as far as
+        # the chin on it (the jaw's lever gives it no more), with anatomy's share on top.
+        self.jaw_faps = jaw_faps.reshape(n * 3, N_FAPS)
         self.carried = carried
         # The jaw's share at each control that has a vertex (0 for free controls and without a hinge).
         self.share = np.zeros(n)
@@ -74,8 +80,15 @@ class ExactAxes:
         self._target = np.zeros((n, 3))
 
     def sent_axes(self, sent: np.ndarray) -> np.ndarray:
-        """(controls, 3) bool: the axes the sent FAPs define this frame."""
-        return (self.axis_faps @ sent.astype(float) > 0).reshape(-1, 3)
+        """(controls, 3) bool: the axes the sent FAPs define this frame (a point's own FAPs, and on a
+        point the jaw carries the jaw's FAPs too)."""
+        own, jaw = self._sent(sent)
+        return own | jaw
+
+    def _sent(self, sent: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        s = sent.astype(float)
+        own = (self.axis_faps @ s > 0).reshape(-1, 3)
+        return own, (self.jaw_faps @ s > 0).reshape(-1, 3) & ~own
 
     def chin_motion(self, jaw: JawMotion, v: np.ndarray) -> np.ndarray:
         """(3,) the chin's (2.1's) displacement this frame: where the jaw's turn takes it, and
@@ -133,12 +146,15 @@ class ExactAxes:
         `stop(final, jaw, dq, exact)`, if given, then acts on the final positions (the lips'
         stops; dq still the displacements before exactness, exact the sent axes).
         Returns the (controls, 3) final positions."""
-        exact = self.sent_axes(sent)
+        by_own, by_jaw = self._sent(sent)
+        exact = by_own | by_jaw
         final = self.final(dq, jaw, self._final)
         target = self._target
         np.add(self.rest, own, out=target)
         if self.carried.any():
             target[self.carried] += self.chin_motion(jaw, v)
+        # Where only the jaw's FAP defines the axis, anatomy's additions (dq beyond own) stay.
+        target[by_jaw] += (dq - own)[by_jaw]
         final[exact] = target[exact]
         if stop is not None:
             stop(final, jaw, dq, exact)
