@@ -34,7 +34,6 @@ OUT = ROOT / "src" / "fapplayer" / "animate" / "data" / "open_axes.json"
 GRIDS = {
     "lip_side": [0.4, 0.6, 0.8, 1.0, 1.2],
     "lip_outer": [0.2, 0.4, 0.6, 0.8],
-    "lip_outer_push": [0.6, 0.8, 1.0, 1.2],
     "crease_lid": [0.0, 0.25, 0.5, 0.75, 1.0],
     "crease_brow": [0.3, 0.5, 0.7, 0.9],
     "cheek_lift": [0.0, 0.25, 0.5, 0.75],
@@ -47,6 +46,10 @@ GRIDS = {
     "squint_in": [0.0, 0.3, 0.6, 0.9, 1.2],
 }
 ANATOMY = {
+    "lip_outer_push": (0.95, "a lip pushed out goes forward as a body: the outer midpoint 0.95 as far as the inner one "
+                             "in the set's mouthClose, jawForward and mouthShrugLower (0.5-1.7 cm); not fitted, as the "
+                             "metric's optimum (0.6) comes from the set's smallest pushes (mouthShrugUpper's 0.1 cm, "
+                             "where the outer lip follows 0.3) and a pucker's large one is what the share is for"),
     "brow_draw": (1.0, "the corrugator's pull at 45 degrees: a falling brow is drawn in as far as it falls "
                        "(no expression of the set lowers a brow)"),
     "lid_lift": (0.4, "a rising cheek lifts the lower lid 0.4 as far: the lid's and the cheekbone's rise in the "

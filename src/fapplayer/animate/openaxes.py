@@ -21,7 +21,7 @@ expressions left out of the fit):
 - **lip depth**: the inner lip's side points take `lip_side` of their midpoint's depth (2.3 for
   the lower lip, 2.2 for the upper), the outer lip's midpoint a share of it and its side points
   both shares: pushed out (16, 17 above 0) a lip goes forward as a body, its outer contour by
-  `lip_outer_push` (the sculpted mouthClose, jawForward, mouthShrugLower: 0.95); drawn in it
+  `lip_outer_push` (0.95, the sculpted mouthClose, jawForward, mouthShrugLower); drawn in it
   rolls over the teeth, its outer contour by `lip_outer`. A corner comes forward with the lips
   by `corner_lip` of their mean protrusion (the lip is a band between its corners; a pucker
   brings them along).
@@ -32,7 +32,7 @@ expressions left out of the fit):
 - **cheek**: the cheek (5.1) rises `cheek_lift` of the cheekbone's lift (5.3), and a rising
   cheek bunches forward by `cheek_forward` of its rise. Beside the mouth it goes with the outer
   corner (8.3, else 2.4): up and down by `cheek_corner` of the corner's motion (the sculpted
-  mouthFrown, mouthUpperUp, mouthLeft: 5.1 moves 0.97, 1.76 and 1.04 as far as 8.3 does), and
+  mouthFrown, mouthUpperUp, mouthLeft: 5.1 moves 0.83, 1.32 and 0.91 as far as 8.3 does), and
   sideways by `cheek_side` of it, sliding round the face by its horizontal profile's slope.
 - **puff**: a cheek that moves out beyond what its corner carries it (a sent puff FAP, 39 or
   40, less `cheek_side` of the corner's lateral motion) bulges along the skin's normal there: its
