@@ -109,6 +109,12 @@ def test_the_lids_follow_the_gaze(anim):
 
 
 def test_points_no_fap_moves_follow_their_neighbours(anim):
+    share = load_constants()["nose_base"]
+    mns = anim.face.fapu.MNS
+    for nose, lip, k in (("9.15", "8.1", 51), ("9.5", "8.5", 55), ("9.4", "8.6", 56)):
+        if nose in anim.face.feature_points:  # an upper lip raised lifts the nose's base with it
+            up = moved(anim, values(**{f"f{k}": -200.0}), nose)
+            assert up[1] == pytest.approx(share * 200.0 * mns, rel=1e-6), nose
     if "3.9" not in anim.face.feature_points:
         pytest.skip("no point 3.9")
     rise = moved(anim, values(f21=200.0, f41=200.0), "3.9")

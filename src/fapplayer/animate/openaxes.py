@@ -28,7 +28,9 @@ expressions left out of the fit):
 - **follow**: points no FAP moves follow their neighbours: the lower lid's cheek edge (3.9) half
   its lid's point and half the cheekbone (5.3); the lid's crease (3.13) `crease_lid` of its lid
   and `crease_brow` of the brow's middle; the bow's peaks (8.9, 8.10) the outer lip's midpoint and
-  side point by their place between them.
+  side point by their place between them; the nose's base (9.15 under the tip, 9.5 and 9.4 beside
+  the nostrils) `nose_base` of the vertical motion of the upper lip below it (8.1; 8.5, 8.6: in
+  the set's mouthUpperUp, mouthShrugUpper and mouthRollUpper they go 0.33-0.68 as far).
 - **cheek**: the cheek (5.1) rises `cheek_lift` of the cheekbone's lift (5.3), and a rising
   cheek bunches forward by `cheek_forward` of its rise. Beside the mouth it goes with the outer
   corner (8.3, else 2.4): up and down by `cheek_corner` of the corner's motion (the sculpted
@@ -75,7 +77,8 @@ X, Y, Z = 0, 1, 2
 #: Left feature point -> its right partner (the rules are written for the left side and the midline).
 RIGHT_OF = {"2.4": "2.5", "2.6": "2.7", "2.8": "2.9", "8.3": "8.4", "8.5": "8.6", "8.7": "8.8", "8.10": "8.9",
             "3.1": "3.2", "3.3": "3.4", "3.7": "3.8", "3.9": "3.10", "3.11": "3.12", "3.13": "3.14",
-            "4.1": "4.2", "4.3": "4.4", "4.5": "4.6", "5.1": "5.2", "5.3": "5.4"}
+            "4.1": "4.2", "4.3": "4.4", "4.5": "4.6", "5.1": "5.2", "5.3": "5.4", "9.1": "9.2", "9.5": "9.4",
+            "9.13": "9.14", "9.7": "9.6"}
 CORNERS = ("2.4", "8.3")
 #: The lip points of the band (left and midline), with the lip's inner midpoint whose depth they share.
 UPPER_LIP = ("2.6", "8.5", "8.10", "2.2", "8.1")
@@ -222,6 +225,8 @@ class OpenAxes:
         for axis in (X, Y, Z):
             terms += [Term("3.9", axis, "3.3", axis, 0.5), Term("3.9", axis, "5.3", axis, 0.5),
                       Term("3.13", axis, "3.1", axis, c["crease_lid"]), Term("3.13", axis, "4.3", axis, c["crease_brow"])]
+            if axis == Y:  # the nose's base sits on the upper lip and goes part of its way up or down
+                terms += [Term("9.15", Y, "8.1", Y, c["nose_base"]), Term("9.5", Y, "8.5", Y, c["nose_base"])]
             if all(p in fp for p in ("8.1", "8.5", "8.10")):
                 t = float(np.clip((fp["8.10"][0] - fp["8.1"][0]) / (fp["8.5"][0] - fp["8.1"][0]), 0.0, 1.0))
                 terms += [Term("8.10", axis, "8.1", axis, 1.0 - t), Term("8.10", axis, "8.5", axis, t)]
