@@ -78,6 +78,25 @@ def test_the_cheek_beside_the_mouth_goes_with_its_corner_and_a_puff_bulges_along
         assert moved(anim, carried, cheek)[2] < 0
 
 
+def test_a_puffed_cheek_inflates_as_a_dome_that_leaves_the_lips_and_nose(anim):
+    es, mw = anim.face.fapu.ES, anim.face.fapu.MW
+    rest = anim.rig.rest
+    pose = anim.pose(values(f39=150.0))
+    skin = np.concatenate([pose.parts[n] for n in anim.rig.parts]) - rest
+    point = moved(anim, values(f39=150.0), "5.1")
+    assert point[0] == pytest.approx(150.0 * es, rel=1e-9)  # still exact on its axis
+    centre = anim.face.feature_point("5.1")
+    out = skin @ np.array([1.0, 0.0, 0.0])
+    ring = (np.linalg.norm(rest - centre, axis=1) > 0.2 * mw * 1024) & (np.linalg.norm(rest - centre, axis=1) < 0.35 * mw * 1024)
+    ring &= (rest[:, 2] > centre[2] - 0.5 * mw * 1024) & (rest[:, 0] > centre[0])  # on the cheek, out from it
+    assert np.median(out[ring]) > 0.6 * point[0]  # the cheek around it goes out too, not a lump
+    lips = np.concatenate([anim.rig.regions[r] for r in ("upper_lip", "lower_lip") if r in anim.rig.regions])
+    assert np.abs(skin[lips]).max() < 0.35 * np.linalg.norm(point)
+    assert np.linalg.norm(moved(anim, values(f39=150.0), "9.1")) < 1e-9  # the nose's wing stays
+    # The other side and the still face are untouched.
+    assert np.abs(moved(anim, values(f39=150.0), "5.2")).max() < 1e-9
+
+
 def test_the_mouth_shifts_as_a_whole_only_when_both_corners_do(anim):
     mw = anim.face.fapu.MW
     shift = moved(anim, values(f6=150.0, f7=-150.0, f53=150.0, f54=-150.0), "2.2")  # both to the face's left

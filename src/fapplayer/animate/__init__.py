@@ -18,7 +18,8 @@ Per frame, in this order:
    lid-margin controls (which follow their lid FAP in proportion to the local opening, so a lid
    closes along its whole margin), second level skin samples per region (lips, jaw, lids, rest),
    grouped so regions stay apart (and the mouth's inside apart from the face's outside); faces
-   without regions get them derived from their feature points. The skull's vertices take none of it and the forehead fades out of it up to the hairline
+   without regions get them derived from their feature points. A puffed cheek inflates as a
+   dome over the cheek (cheeks.py), its field taken off the controls first so they stay exact. The skull's vertices take none of it and the forehead fades out of it up to the hairline
    (anatomy.skull_factors, folded into the matrix).
 4. The jaw (jaw.py, its rules in anatomy.py): open_jaw turns the mandible about the hinge
    through the condyles (placed in front of the ears) so that 2.1 drops by value x MNS; thrust

@@ -3,7 +3,7 @@
 A thin composition of named parts, each built once per face with a per-frame method, run in the
 order the package docstring gives: lids (stop), jaw (motion), the controls (FAPs, soft chin,
 the open axes' anatomy), their sent axes exact with the lips' and brows' stops
-(exact.py), the DFFD, jaw (skin), brows (furrows), eyeballs, lids (slide, keep on the eyes), head (rigid parts), jaw (teeth), lashes, tongue, head
+(exact.py), the DFFD with the puffed cheeks' domes (cheeks.py), jaw (skin), brows (furrows), eyeballs, lids (slide, keep on the eyes), head (rigid parts), jaw (teeth), lashes, tongue, head
 (turn).
 """
 from __future__ import annotations
@@ -17,6 +17,7 @@ from ..face import FaceModel
 from ..mpeg4 import FAPS
 from .anatomy import jaw_hinge
 from .brows import Brows
+from .cheeks import Cheeks
 from .exact import ExactAxes, sent_faps
 from .eyes import Eyeballs, eyeballs
 from .fap_numbers import EXPRESSION, HEAD_PITCH, HEAD_ROLL, HEAD_YAW, VISEME
@@ -125,6 +126,7 @@ class Animator:
         self.exact = ExactAxes(self.rig, self.jaw, self.jaw.share, face.fapu)
         self.open_axes = OpenAxes(face, self.rig, self.eyes)
         self.brows = Brows(face, self.rig)
+        self.cheeks = Cheeks(face, self.rig, self.open_axes)
         #: The head's pivot: feature point 7.1, or the estimated top of the spine.
         self.pivot = head_pivot(face, self._warn)
         self.head = Head(face, self.rig.rest, self.pivot, parts)
@@ -250,7 +252,9 @@ class Animator:
         np.copyto(own, dq)
         self.open_axes.add(v, dq, sent)
         self.exact.resolve(dq, own, v, sent, jaw, self._stops)
-        self.rig.deformer.deform(dq, out=buffer[: self._n_deformed])
+        puffs = self.cheeks.excess(v, sent)
+        self.rig.deformer.deform(self.cheeks.before_dffd(dq, puffs), out=buffer[: self._n_deformed])
+        self.cheeks.bulge(buffer, puffs)
         self.jaw.turn_skin(buffer, jaw, v)
         self.brows.furrow(buffer)
         centres = self.eyeballs.move(v)

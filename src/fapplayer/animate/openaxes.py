@@ -113,10 +113,12 @@ PUFF_MOST = 1.4
 
 @dataclass(frozen=True)
 class Puff:
-    """A cheek's puff: its FAP (index), lateral displacement per unit value, the corner's lateral
-    displacement it is carried by (68,), its controls and gains, and its normal's (y, z) per unit
-    lateral bulge."""
+    """A cheek's puff: its point, the face's x per unit of its lateral (outward) motion (+1 or
+    -1), its FAP (index), lateral displacement per unit value, the corner's lateral displacement it
+    is carried by (68,), its controls and gains, and its normal's (y, z) per unit lateral bulge."""
 
+    point: str
+    lateral: float
     fap: int
     unit: float
     corner: np.ndarray
@@ -153,7 +155,8 @@ class OpenAxes:
         self._gaze(index, eyes, c)
         self._features = np.zeros(2 * N_FAPS)
         self._shift = self._shift_setup(index, len(rig.controls))
-        self._puffs = self._puff_setup(index, skin, c)
+        #: The cheeks' puffs (the puff rule), for the cheeks' domes (cheeks.py).
+        self.puffs = self._puff_setup(index, skin, c)
 
     # ------------------------------------------------------------------ set-up
     def side(self, fid: str) -> float:
@@ -326,7 +329,8 @@ class OpenAxes:
             ratio *= min(1.0, PUFF_MOST / max(float(np.linalg.norm(ratio)), 1e-9))
             f = puff[0]
             corner_row = self._source_row(corner, X, 0)[:N_FAPS]  # lateral, outward +
-            out.append(Puff(f.number - 1, float(f.direction[X] * self._units[f.number - 1]) * (self.side(cheek) or 1.0),
+            out.append(Puff(cheek, self.side(cheek) or 1.0, f.number - 1,
+                            float(f.direction[X] * self._units[f.number - 1]) * (self.side(cheek) or 1.0),
                             c["cheek_side"] * corner_row, np.array([i for i, _ in index[cheek]], int),
                             np.array([g for _, g in index[cheek]]), ratio))
         return out
@@ -339,14 +343,21 @@ class OpenAxes:
         np.maximum(v, 0.0, out=f[:N_FAPS])
         np.minimum(v, 0.0, out=f[N_FAPS:])
         dq += (self._matrix @ f).reshape(dq.shape)
-        for p in self._puffs:
-            # A cheek that moves out beyond what the mouth's corner carries it is puffed: the skin
-            # bulges along its normal (the FAP gives the lateral part). Only a sent puff says so.
-            if (v[p.fap] != 0 if sent is None else sent[p.fap]):
-                excess = v[p.fap] * p.unit - p.corner @ v
+        for p in self.puffs:
+            excess = self.puff_excess(p, v, sent)
+            if excess:
                 dq[p.controls] += excess * p.gains[:, None] * p.ratio
         if self._shift is not None:
             targets, rows = self._shift
             a, b = rows @ v  # the corners' motion along the face's x
             if a * b > 0:
                 dq[targets, X] += np.sign(a) * np.sqrt(a * b)
+
+    @staticmethod
+    def puff_excess(p: Puff, v: np.ndarray, sent: np.ndarray | None) -> float:
+        """How far (outward, in the face's units) a cheek moves beyond what its mouth corner
+        carries it: it is puffed, and the skin bulges along its normal (the FAP gives the lateral
+        part). Only a sent puff says so (`sent` None: the FAPs not 0 are)."""
+        if not (v[p.fap] != 0 if sent is None else sent[p.fap]):
+            return 0.0
+        return float(v[p.fap] * p.unit - p.corner @ v)
