@@ -16,8 +16,11 @@ expressions left out of the fit):
   A corner also rides `corner_thrust` of the jaw's thrust (FAP 14).
 - **band**: the lips are a band between the corners: a lip point a share s of the half mouth
   width from the midline takes s x its corner's lateral motion and depth.
-- **shift**: the lips move sideways as a whole only when both corners do: the midline points
-  take sign x sqrt(a b) of the corners' motions a, b along x when they have one sign, else 0.
+- **shift**: the lips move sideways as a whole only when both corners do: when the corners'
+  motions a, b along x have one sign, the midline points take the larger (the sculpted mouthLeft:
+  the midline 1.36-1.61 cm with corners 0.64 and 1.51), the chin's soft tissue under the lower
+  lip (2.10) with them; on the jaw (2.3, 8.2, 2.10) only what the jaw's own shift (FAP 15) does
+  not already carry, so a jaw moved sideways does not move its lip twice.
 - **lip depth**: the inner lip's side points take `lip_side` of their midpoint's depth (2.3 for
   the lower lip, 2.2 for the upper), the outer lip's midpoint a share of it and its side points
   both shares: pushed out (16, 17 above 0) a lip goes forward as a body, its outer contour by
@@ -84,6 +87,8 @@ CORNERS = ("2.4", "8.3")
 UPPER_LIP = ("2.6", "8.5", "8.10", "2.2", "8.1")
 LOWER_LIP = ("2.8", "8.7", "2.3", "8.2")
 MIDLINE_LIPS = ("2.2", "2.3", "8.1", "8.2")
+#: The midline points the lips' sideways shift moves: above the jaw, and on it.
+SHIFTED_UPPER, SHIFTED_LOWER = ("2.2", "8.1"), ("2.3", "8.2", "2.10")
 BROWS = ("4.1", "4.3", "4.5")
 
 
@@ -305,10 +310,15 @@ class OpenAxes:
                         m[ctrl, Y, half + f.pitch - 1] -= vertical * radius * au
 
     def _shift_setup(self, index, n: int):
-        """Controls of the midline lip points, and the corners' lateral FAPs (left, right)."""
-        targets = [c for p in MIDLINE_LIPS for c, _ in index.get(p, ())]
+        """Controls of the midline points above and on the jaw, the corners' motion along the
+        face's x per FAP value (left, right) and the jaw's (2.1's shift)."""
+        upper = [c for p in SHIFTED_UPPER for c, _ in index.get(p, ())]
+        lower = [c for p in SHIFTED_LOWER for c, _ in index.get(p, ())]
         rows = [self._source_row(p, X, 0)[:N_FAPS] * (self.side(p) or 1.0) for p in ("2.4", "2.5") if p in self._fp]
-        return (np.array(targets, int), np.array(rows)) if len(rows) == 2 and targets else None
+        if len(rows) != 2 or not (upper or lower):
+            return None
+        jaw = self._source_row("2.1", X, 0)[:N_FAPS] if "2.1" in self._fp else np.zeros(N_FAPS)
+        return np.array(upper, int), np.array(lower, int), np.array(rows), jaw
 
     def _puff_setup(self, index, skin: np.ndarray, c: dict[str, float]) -> list[Puff]:
         """Per cheek (5.1, 5.2) with a puff FAP: its controls and its skin's normal, in the lateral frame."""
@@ -348,10 +358,14 @@ class OpenAxes:
             if excess:
                 dq[p.controls] += excess * p.gains[:, None] * p.ratio
         if self._shift is not None:
-            targets, rows = self._shift
+            upper, lower, rows, jaw = self._shift
             a, b = rows @ v  # the corners' motion along the face's x
             if a * b > 0:
-                dq[targets, X] += np.sign(a) * np.sqrt(a * b)
+                m = np.sign(a) * max(abs(a), abs(b))
+                dq[upper, X] += m
+                beyond = m - jaw @ v  # what the jaw's own shift does not already carry
+                if beyond * m > 0:
+                    dq[lower, X] += beyond
 
     @staticmethod
     def puff_excess(p: Puff, v: np.ndarray, sent: np.ndarray | None) -> float:
