@@ -39,8 +39,9 @@ expressions left out of the fit):
   corner (8.3, else 2.4): up and down by `cheek_corner` of the corner's motion (the sculpted
   mouthFrown, mouthUpperUp, mouthLeft: 5.1 moves 0.83, 1.32 and 0.91 as far as 8.3 does), and
   sideways by `cheek_side` of it, sliding round the face by its horizontal profile's slope.
-- **puff**: a cheek that moves out beyond what its corner carries it (a sent puff FAP, 39 or
-  40, less `cheek_side` of the corner's lateral motion) bulges along the skin's normal there: its
+- **puff**: a cheek that moves out (or in) beyond what its corner carries it (a sent puff FAP,
+  39 or 40, less `cheek_side` of the corner's lateral motion, when that leaves motion in the
+  cheek's own direction) bulges (or sinks) along the skin's normal there: its
   vertical and forward motion are that excess times the normal's y and z over its lateral part.
 - **chin**: the chin's boss (2.10) goes up and down `chin_follow` as far as the outer lower lip
   (8.2) does, relative to the jaw, where its own FAP is not sent: a lower lip pulled down takes
@@ -374,4 +375,8 @@ class OpenAxes:
         part). Only a sent puff says so (`sent` None: the FAPs not 0 are)."""
         if not (v[p.fap] != 0 if sent is None else sent[p.fap]):
             return 0.0
-        return float(v[p.fap] * p.unit - p.corner @ v)
+        own = float(v[p.fap] * p.unit)
+        excess = own - float(p.corner @ v)
+        # A cheek that lags behind its corner is not sucked in, nor one that runs ahead of a corner
+        # drawn in puffed out: only motion beyond the corner's, in the cheek's own direction.
+        return excess if excess * own > 0 else 0.0
