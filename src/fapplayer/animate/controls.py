@@ -161,8 +161,9 @@ def follower_controls(face: FaceModel, slices: dict[str, slice], own: dict[str, 
 
 #: How far behind an inner-lip point (MNS0) the mouth's lining follows it as one piece.
 LINING_DEPTH = 0.25
-#: The inner-lip points whose lining follows them.
-LINED_POINTS = ("2.2", "2.3", "2.6", "2.7", "2.8", "2.9")
+#: The inner-lip points whose lining follows them (the corners' too: Song's mouth cavity beside a
+#: corner drawn in for /u/ stayed behind and came through the cheek).
+LINED_POINTS = ("2.2", "2.3", "2.6", "2.7", "2.8", "2.9", "2.4", "2.5")
 
 
 def lining_controls(face: FaceModel, slices: dict[str, slice], rest: np.ndarray, own: dict[str, int],
@@ -173,7 +174,8 @@ def lining_controls(face: FaceModel, slices: dict[str, slice], rest: np.ndarray,
     lining behind it must go along, or the edge turns over the lining and the lip rolls out,
     showing its inner side. The lining vertex is the mouth-cavity vertex (a part whose region
     "mouth_cavity" is set) nearest the point moved LINING_DEPTH MNS0 back, if it lies within that
-    depth of it; points the FDP already gives followers (Song's cavity) are left to them."""
+    depth of it or of the point (a coarse cavity's rim beside a corner); points the FDP already
+    gives followers (Song's cavity) are left to them."""
     cavity = np.zeros(len(rest), bool)
     for n, sl in slices.items():
         idx = face.parts[n].regions.get("mouth_cavity")
@@ -191,6 +193,6 @@ def lining_controls(face: FaceModel, slices: dict[str, slice], rest: np.ndarray,
         p = rest[own[fid]]
         target = p - np.array([0.0, 0.0, depth])
         k = candidates[int(np.argmin(np.linalg.norm(rest[candidates] - target, axis=1)))]
-        if np.linalg.norm(rest[k] - target) <= depth and weld[k] != weld[own[fid]]:
+        if min(np.linalg.norm(rest[k] - target), np.linalg.norm(rest[k] - p)) <= depth and weld[k] != weld[own[fid]]:
             out[f"{fid}{MARGIN_MARK}{int(k)}"] = (int(k), 1.0)
     return out

@@ -110,13 +110,15 @@ def _inside_sources(face: FaceModel, names: list[str], slices: dict[str, slice],
                     second: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(inside, source): the cavity's vertices (bool, rest) and the controls on it (bool, first
     level then second) that may drive only the cavity. The lining that follows an inner-lip point
-    moves as the lip does and may drive the outer skin too."""
+    moves as the lip does and may drive the outer skin too; a corner's lining, which may sit
+    below or beside it, drives only the cavity (Song's pulled the skin beside the corner into a
+    dent)."""
     inside = _cavity_vertices(face, names, slices, weld_ids(rest))
     source = np.zeros(len(np.unique(control_of)) + len(second), bool)
     for j, cid in enumerate(control_ids):
         i = control_vertex.get(cid)
         root = cid.split(MARGIN_MARK)[0]
-        if i is not None and inside[i] and not (MARGIN_MARK in cid and root in LINED_POINTS):
+        if i is not None and inside[i] and not (MARGIN_MARK in cid and root in LINED_POINTS and root not in CORNERS):
             source[control_of[j]] = True
     if len(second):
         from scipy.spatial import cKDTree
