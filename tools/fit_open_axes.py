@@ -56,6 +56,10 @@ ANATOMY = {
     "lid_lift": (0.4, "a rising cheek lifts the lower lid 0.4 as far: the lid's and the cheekbone's rise in the "
                       "set's cheekSquint (0.20 and 0.48 cm); not fitted, as the set's encoding always sends the "
                       "lid's own FAP, which then decides it"),
+    "chin_push": (0.5, "the chin's boss (2.10) comes forward half as far as a lower lip pushed out (the set's "
+                       "mouthClose: 0.9 of 8.2's depth, mouthRollLower 0.43 drawn in); not fitted, as the set's "
+                       "figure does not move with it (0.6193 to 0.6194 at 0.5) and fear's pushed lower lip stood "
+                       "out over the chin"),
     "chin_follow": (0.9, "the chin's boss (2.10) moves 0.86-0.98 as far as the outer lower lip (8.2) relative to the "
                          "jaw in the set's mouthClose, mouthLowerDown and mouthRollLower; not fitted, as the set's "
                          "encoding always sends 2.10's own FAP"),

@@ -45,7 +45,9 @@ expressions left out of the fit):
   vertical and forward motion are that excess times the normal's y and z over its lateral part.
 - **chin**: the chin's boss (2.10) goes up and down `chin_follow` as far as the outer lower lip
   (8.2) does, relative to the jaw, where its own FAP is not sent: a lower lip pulled down takes
-  the skin under it along instead of bulging out over it (and showing its inner side).
+  the skin under it along instead of bulging out over it (and showing its inner side); and it
+  comes forward `chin_push` as far as a lower lip pushed out, so the lip does not stand out over
+  the chin as a flap (fear's FAP 16).
 - **brow**: a brow slides on the forehead: in depth by the forehead's slope above it (its
   vertical profile within 0.1 ES0) times its rise; a rising brow spreads out by `brow_spread` of
   its rise, a falling one is drawn in by `brow_draw` of its fall (the corrugator's pull, at 45
@@ -250,6 +252,7 @@ class OpenAxes:
         terms.append(Term("5.3", Z, "5.3", Y, c["cheek_forward"]))
         terms.append(Term("5.1", Z, "5.3", Y, c["cheek_forward"] * c["cheek_lift"]))
         terms.append(Term("2.10", Y, "8.2", Y, c["chin_follow"]))
+        terms.append(Term("2.10", Z, "2.3", Z, c["chin_push"], part=1))
         # brow: slide, spread as it rises, drawn in as it falls.
         for b in BROWS:
             if b in fp:
