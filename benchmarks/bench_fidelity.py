@@ -27,7 +27,8 @@ own feature points.
 Then, when ../shared is beside the project, the development set (issue 24): each of the 36
 sculpted expressions of ../shared/faces/ict/expressions_dev.npz encoded as a tracker would and
 posed, with ../shared/tools/ict_fidelity.py's encoding and metric (0: the sculpture, 1: no
-motion), now and as measured before issue 24 (commit fcc758c, the same encoding and metric), and
+motion), now, as measured before issue 24 (commit fcc758c, the same encoding and metric) and after
+its first round (1e3722a), and
 each expression with the open-axes shares re-chosen without its family (tools/fit_open_axes.py's
 held-out figure). Last, the held-out jawOpen rebuilt from the facts the issue gives (chin 2.82 cm
 down and 2.91 back: FAP 3 and FAP 14 = -1404 as the tracker sends them; lower lip 2.3 3.51 cm
@@ -63,6 +64,18 @@ BEFORE = {
     "mouthPress_L": 0.973, "mouthPress_R": 0.975, "mouthRight": 0.726, "mouthRollLower": 0.841,
     "mouthRollUpper": 0.896, "mouthShrugLower": 0.986, "mouthShrugUpper": 0.535, "mouthStretch_L": 0.766,
     "mouthStretch_R": 0.766, "mouthUpperUp_L": 0.667, "mouthUpperUp_R": 0.671,
+}
+#: The same at 1e3722a (issue 24's first round: exact axes, open axes, brows): mean 0.672.
+ROUND1 = {
+    "browOuterUp_L": 0.540, "browOuterUp_R": 0.537, "cheekSquint_L": 0.730, "cheekSquint_R": 0.733,
+    "eyeLookDown_L": 0.509, "eyeLookDown_R": 0.512, "eyeLookIn_L": 0.993, "eyeLookIn_R": 0.995,
+    "eyeLookOut_L": 1.004, "eyeLookOut_R": 1.003, "eyeLookUp_L": 0.493, "eyeLookUp_R": 0.498, "eyeSquint_L": 0.717,
+    "eyeSquint_R": 0.725, "eyeWide_L": 0.526, "eyeWide_R": 0.527, "jawForward": 0.516, "mouthClose": 0.493,
+    "mouthDimple_L": 0.992, "mouthDimple_R": 0.991, "mouthFrown_L": 0.627, "mouthFrown_R": 0.627, "mouthLeft": 0.516,
+    "mouthLowerDown_L": 0.739, "mouthLowerDown_R": 0.728, "mouthPress_L": 0.853, "mouthPress_R": 0.850,
+    "mouthRight": 0.517, "mouthRollLower": 0.541, "mouthRollUpper": 0.547, "mouthShrugLower": 0.895,
+    "mouthShrugUpper": 0.424, "mouthStretch_L": 0.560, "mouthStretch_R": 0.560, "mouthUpperUp_L": 0.578,
+    "mouthUpperUp_R": 0.583,
 }
 IDENTITY_SEEDS = (1, 2)  # other people, from ICT's identity modes: the rules must hold on them too
 CHIN_DROP = 2.5  # cm, about what a sculpted jaw-open of 2.93 cm at the lips asks of the chin
@@ -199,10 +212,11 @@ def development_set() -> None:
     doc = json.loads((ROOT / "src" / "fapplayer" / "animate" / "data" / "open_axes.json").read_text())
     held = doc["figures"]["family_held_out"]
     print("development set (../shared/tools/ict_fidelity.py's metric):")
-    print(f"  {'expression':18s} before  now   family held out")
+    print(f"  {'expression':18s} before  round 1  now   family held out")
     for name in bench.names:
-        print(f"  {name:18s} {BEFORE.get(name, float('nan')):.3f}  {now[name]:.3f}  {held.get(name, float('nan')):.3f}")
-    print(f"  mean               0.765  {np.mean(list(now.values())):.3f}  "
+        print(f"  {name:18s} {BEFORE.get(name, float('nan')):.3f}   {ROUND1.get(name, float('nan')):.3f}   "
+              f"{now[name]:.3f}  {held.get(name, float('nan')):.3f}")
+    print(f"  mean               0.765   0.672   {np.mean(list(now.values())):.3f}  "
           f"{np.mean(list(held.values())):.3f}; above 0.90 now: "
           f"{', '.join(n for n in bench.names if now[n] > 0.90) or 'none'}")
 
