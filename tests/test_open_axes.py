@@ -44,6 +44,59 @@ def test_a_corner_slides_round_the_teeth(anim):
     assert abs(moved(anim, values(f6=200.0, f7=200.0), "2.2")[0]) < 1e-9
 
 
+def test_a_pushed_lip_goes_forward_as_a_body_and_a_rolled_one_rolls(anim):
+    c = load_constants()
+    mns = anim.face.fapu.MNS
+    step = 300.0 * mns
+    for push, mid, outer, side in ((16, "2.3", "8.2", "2.8"), (17, "2.2", "8.1", "2.6")):
+        v = values(**{f"f{push}": 300.0})
+        assert moved(anim, v, mid)[2] == pytest.approx(step, rel=1e-9)
+        assert moved(anim, v, outer)[2] == pytest.approx(c["lip_outer_push"] * step, rel=0.05)
+        assert moved(anim, v, side)[2] > 0.5 * step  # the whole lip, not its middle alone
+        assert moved(anim, v, "2.4")[2] > 0.1 * step  # the corners come along (o, u, a pucker)
+        drawn = values(**{f"f{push}": -300.0})
+        assert moved(anim, drawn, outer)[2] == pytest.approx(-c["lip_outer"] * step, rel=0.05)
+    # Both pushed: the lips protrude as a whole, neither side point beyond twice the middle.
+    both = values(f16=300.0, f17=300.0)
+    for p in ("2.6", "2.8", "8.5", "8.7"):
+        assert 0.5 * step < moved(anim, both, p)[2] < 1.5 * step, p
+
+
+def test_the_cheek_beside_the_mouth_goes_with_its_corner_and_a_puff_bulges_along_the_skin(anim):
+    c = load_constants()
+    mns, mw, es = anim.face.fapu.MNS, anim.face.fapu.MW, anim.face.fapu.ES
+    up = moved(anim, values(f59=300.0), "5.1")  # the outer corner raised (a smile)
+    assert up[1] == pytest.approx(c["cheek_corner"] * 300.0 * mns, rel=0.05)
+    out = moved(anim, values(f53=200.0), "5.1")  # stretched out: carried out and back round the face
+    assert out[0] == pytest.approx(c["cheek_side"] * 200.0 * mw, rel=0.05) and out[2] < 0
+    for k, cheek, sign in ((39, "5.1", 1.0), (40, "5.2", -1.0)):
+        puff = moved(anim, values(**{f"f{k}": 200.0}), cheek)
+        assert sign * puff[0] == pytest.approx(200.0 * es, rel=1e-9)  # its own axis, exactly
+        assert puff[2] > 0.3 * 200.0 * es  # and forward: a cheek puffs out along its normal
+        # A cheek the corner carries out is not puffed: no bulge beyond the corner's slide.
+        carried = values(**{f"f{k}": 200.0 * c["cheek_side"] * mw / es, f"f{k + 14}": 200.0})
+        assert moved(anim, carried, cheek)[2] < 0
+
+
+def test_a_puffed_cheek_inflates_as_a_dome_that_leaves_the_lips_and_nose(anim):
+    es, mw = anim.face.fapu.ES, anim.face.fapu.MW
+    rest = anim.rig.rest
+    pose = anim.pose(values(f39=150.0))
+    skin = np.concatenate([pose.parts[n] for n in anim.rig.parts]) - rest
+    point = moved(anim, values(f39=150.0), "5.1")
+    assert point[0] == pytest.approx(150.0 * es, rel=1e-9)  # still exact on its axis
+    centre = anim.face.feature_point("5.1")
+    out = skin @ np.array([1.0, 0.0, 0.0])
+    ring = (np.linalg.norm(rest - centre, axis=1) > 0.2 * mw * 1024) & (np.linalg.norm(rest - centre, axis=1) < 0.35 * mw * 1024)
+    ring &= (rest[:, 2] > centre[2] - 0.5 * mw * 1024) & (rest[:, 0] > centre[0])  # on the cheek, out from it
+    assert np.median(out[ring]) > 0.6 * point[0]  # the cheek around it goes out too, not a lump
+    lips = np.concatenate([anim.rig.regions[r] for r in ("upper_lip", "lower_lip") if r in anim.rig.regions])
+    assert np.abs(skin[lips]).max() < 0.35 * np.linalg.norm(point)
+    assert np.linalg.norm(moved(anim, values(f39=150.0), "9.1")) < 1e-9  # the nose's wing stays
+    # The other side and the still face are untouched.
+    assert np.abs(moved(anim, values(f39=150.0), "5.2")).max() < 1e-9
+
+
 def test_the_mouth_shifts_as_a_whole_only_when_both_corners_do(anim):
     mw = anim.face.fapu.MW
     shift = moved(anim, values(f6=150.0, f7=-150.0, f53=150.0, f54=-150.0), "2.2")  # both to the face's left
@@ -75,6 +128,12 @@ def test_the_lids_follow_the_gaze(anim):
 
 
 def test_points_no_fap_moves_follow_their_neighbours(anim):
+    share = load_constants()["nose_base"]
+    mns = anim.face.fapu.MNS
+    for nose, lip, k in (("9.15", "8.1", 51), ("9.5", "8.5", 55), ("9.4", "8.6", 56)):
+        if nose in anim.face.feature_points:  # an upper lip raised lifts the nose's base with it
+            up = moved(anim, values(**{f"f{k}": -200.0}), nose)
+            assert up[1] == pytest.approx(share * 200.0 * mns, rel=1e-6), nose
     if "3.9" not in anim.face.feature_points:
         pytest.skip("no point 3.9")
     rise = moved(anim, values(f21=200.0, f41=200.0), "3.9")

@@ -36,18 +36,30 @@ GRIDS = {
     "lip_outer": [0.2, 0.4, 0.6, 0.8],
     "crease_lid": [0.0, 0.25, 0.5, 0.75, 1.0],
     "crease_brow": [0.3, 0.5, 0.7, 0.9],
+    "nose_base": [0.0, 0.15, 0.3, 0.45, 0.6],
     "cheek_lift": [0.0, 0.25, 0.5, 0.75],
     "cheek_forward": [0.0, 0.2, 0.4, 0.6],
+    "cheek_corner": [0.0, 0.25, 0.5, 0.75],
+    "cheek_side": [0.0, 0.3, 0.6, 0.9],
     "corner_thrust": [0.0, 0.25, 0.5, 0.75],
+    "corner_lip": [0.0, 0.3, 0.6, 0.9],
     "brow_spread": [0.0, 0.15, 0.3, 0.45],
     "squint_in": [0.0, 0.3, 0.6, 0.9, 1.2],
 }
 ANATOMY = {
+    "lip_outer_push": (0.95, "a lip pushed out goes forward as a body: the outer midpoint 0.95 as far as the inner one "
+                             "in the set's mouthClose, jawForward and mouthShrugLower (0.5-1.7 cm); not fitted, as the "
+                             "metric's optimum (0.6) comes from the set's smallest pushes (mouthShrugUpper's 0.1 cm, "
+                             "where the outer lip follows 0.3) and a pucker's large one is what the share is for"),
     "brow_draw": (1.0, "the corrugator's pull at 45 degrees: a falling brow is drawn in as far as it falls "
                        "(no expression of the set lowers a brow)"),
     "lid_lift": (0.4, "a rising cheek lifts the lower lid 0.4 as far: the lid's and the cheekbone's rise in the "
                       "set's cheekSquint (0.20 and 0.48 cm); not fitted, as the set's encoding always sends the "
                       "lid's own FAP, which then decides it"),
+    "chin_push": (0.5, "the chin's boss (2.10) comes forward half as far as a lower lip pushed out (the set's "
+                       "mouthClose: 0.9 of 8.2's depth, mouthRollLower 0.43 drawn in); not fitted, as the set's "
+                       "figure does not move with it (0.6193 to 0.6194 at 0.5) and fear's pushed lower lip stood "
+                       "out over the chin"),
     "chin_follow": (0.9, "the chin's boss (2.10) moves 0.86-0.98 as far as the outer lower lip (8.2) relative to the "
                          "jaw in the set's mouthClose, mouthLowerDown and mouthRollLower; not fitted, as the set's "
                          "encoding always sends 2.10's own FAP"),

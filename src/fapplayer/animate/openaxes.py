@@ -16,20 +16,38 @@ expressions left out of the fit):
   A corner also rides `corner_thrust` of the jaw's thrust (FAP 14).
 - **band**: the lips are a band between the corners: a lip point a share s of the half mouth
   width from the midline takes s x its corner's lateral motion and depth.
-- **shift**: the lips move sideways as a whole only when both corners do: the midline points
-  take sign x sqrt(a b) of the corners' motions a, b along x when they have one sign, else 0.
+- **shift**: the lips move sideways as a whole only when both corners do: when the corners'
+  motions a, b along x have one sign, the midline points take the larger (the sculpted mouthLeft:
+  the midline 1.36-1.61 cm with corners 0.64 and 1.51), the chin's soft tissue under the lower
+  lip (2.10) with them; on the jaw (2.3, 8.2, 2.10) only what the jaw's own shift (FAP 15) does
+  not already carry, so a jaw moved sideways does not move its lip twice.
 - **lip depth**: the inner lip's side points take `lip_side` of their midpoint's depth (2.3 for
-  the lower lip, 2.2 for the upper), the outer lip's midpoint `lip_outer` of it and its side
-  points both shares: a lip pressed or rolled in moves in depth as a whole.
+  the lower lip, 2.2 for the upper), the outer lip's midpoint a share of it and its side points
+  both shares: pushed out (16, 17 above 0) a lip goes forward as a body, its outer contour by
+  `lip_outer_push` (0.95, the sculpted mouthClose, jawForward, mouthShrugLower); drawn in it
+  rolls over the teeth, its outer contour by `lip_outer`. A corner comes forward with the lips
+  by `corner_lip` of their mean protrusion (the lip is a band between its corners; a pucker
+  brings them along).
 - **follow**: points no FAP moves follow their neighbours: the lower lid's cheek edge (3.9) half
   its lid's point and half the cheekbone (5.3); the lid's crease (3.13) `crease_lid` of its lid
   and `crease_brow` of the brow's middle; the bow's peaks (8.9, 8.10) the outer lip's midpoint and
-  side point by their place between them.
+  side point by their place between them; the nose's base (9.15 under the tip, 9.5 and 9.4 beside
+  the nostrils) `nose_base` of the vertical motion of the upper lip below it (8.1; 8.5, 8.6: in
+  the set's mouthUpperUp, mouthShrugUpper and mouthRollUpper they go 0.33-0.68 as far).
 - **cheek**: the cheek (5.1) rises `cheek_lift` of the cheekbone's lift (5.3), and a rising
-  cheek bunches forward by `cheek_forward` of its rise.
+  cheek bunches forward by `cheek_forward` of its rise. Beside the mouth it goes with the outer
+  corner (8.3, else 2.4): up and down by `cheek_corner` of the corner's motion (the sculpted
+  mouthFrown, mouthUpperUp, mouthLeft: 5.1 moves 0.83, 1.32 and 0.91 as far as 8.3 does), and
+  sideways by `cheek_side` of it, sliding round the face by its horizontal profile's slope.
+- **puff**: a cheek that moves out (or in) beyond what its corner carries it (a sent puff FAP,
+  39 or 40, less `cheek_side` of the corner's lateral motion, when that leaves motion in the
+  cheek's own direction) bulges (or sinks) along the skin's normal there: its
+  vertical and forward motion are that excess times the normal's y and z over its lateral part.
 - **chin**: the chin's boss (2.10) goes up and down `chin_follow` as far as the outer lower lip
   (8.2) does, relative to the jaw, where its own FAP is not sent: a lower lip pulled down takes
-  the skin under it along instead of bulging out over it (and showing its inner side).
+  the skin under it along instead of bulging out over it (and showing its inner side); and it
+  comes forward `chin_push` as far as a lower lip pushed out, so the lip does not stand out over
+  the chin as a flap (fear's FAP 16).
 - **brow**: a brow slides on the forehead: in depth by the forehead's slope above it (its
   vertical profile within 0.1 ES0) times its rise; a rising brow spreads out by `brow_spread` of
   its rise, a falling one is drawn in by `brow_draw` of its fall (the corrugator's pull, at 45
@@ -65,12 +83,15 @@ X, Y, Z = 0, 1, 2
 #: Left feature point -> its right partner (the rules are written for the left side and the midline).
 RIGHT_OF = {"2.4": "2.5", "2.6": "2.7", "2.8": "2.9", "8.3": "8.4", "8.5": "8.6", "8.7": "8.8", "8.10": "8.9",
             "3.1": "3.2", "3.3": "3.4", "3.7": "3.8", "3.9": "3.10", "3.11": "3.12", "3.13": "3.14",
-            "4.1": "4.2", "4.3": "4.4", "4.5": "4.6", "5.1": "5.2", "5.3": "5.4"}
+            "4.1": "4.2", "4.3": "4.4", "4.5": "4.6", "5.1": "5.2", "5.3": "5.4", "9.1": "9.2", "9.5": "9.4",
+            "9.13": "9.14", "9.7": "9.6"}
 CORNERS = ("2.4", "8.3")
 #: The lip points of the band (left and midline), with the lip's inner midpoint whose depth they share.
 UPPER_LIP = ("2.6", "8.5", "8.10", "2.2", "8.1")
 LOWER_LIP = ("2.8", "8.7", "2.3", "8.2")
 MIDLINE_LIPS = ("2.2", "2.3", "8.1", "8.2")
+#: The midline points the lips' sideways shift moves: above the jaw, and on it.
+SHIFTED_UPPER, SHIFTED_LOWER = ("2.2", "8.1"), ("2.3", "8.2", "2.10")
 BROWS = ("4.1", "4.3", "4.5")
 
 
@@ -91,6 +112,27 @@ class Term:
     source_axis: int
     coefficient: float
     part: int = 0
+
+
+#: A puff's bulge off its axis is at most this many times its lateral part (a cheek that faces
+#: forward would otherwise turn a small lateral step into a large one).
+PUFF_MOST = 1.4
+
+
+@dataclass(frozen=True)
+class Puff:
+    """A cheek's puff: its point, the face's x per unit of its lateral (outward) motion (+1 or
+    -1), its FAP (index), lateral displacement per unit value, the corner's lateral displacement it
+    is carried by (68,), its controls and gains, and its normal's (y, z) per unit lateral bulge."""
+
+    point: str
+    lateral: float
+    fap: int
+    unit: float
+    corner: np.ndarray
+    controls: np.ndarray
+    gains: np.ndarray
+    ratio: np.ndarray
 
 
 class OpenAxes:
@@ -121,6 +163,8 @@ class OpenAxes:
         self._gaze(index, eyes, c)
         self._features = np.zeros(2 * N_FAPS)
         self._shift = self._shift_setup(index, len(rig.controls))
+        #: The cheeks' puffs (the puff rule), for the cheeks' domes (cheeks.py).
+        self.puffs = self._puff_setup(index, skin, c)
 
     # ------------------------------------------------------------------ set-up
     def side(self, fid: str) -> float:
@@ -176,25 +220,39 @@ class OpenAxes:
                 if corner in slope:
                     terms.append(Term(q, X, corner, X, s))
                     terms.append(Term(q, Z, corner, X, s * slope[corner]))
-        # lip depth: with the inner midpoint's depth (FAPs 16, 17).
+        # lip depth: with the inner midpoint's depth (FAPs 16, 17); pushed out, the lip goes as a
+        # body (its outer contour by lip_outer_push), drawn in it rolls (by lip_outer); the
+        # corners take corner_lip of the two lips' mean depth.
         for mid, lip, outer in (("2.3", LOWER_LIP, "8.2"), ("2.2", UPPER_LIP, "8.1")):
             for q in lip:
                 if q == mid:
                     continue
-                share = c["lip_outer"] if q == outer else c["lip_side"] * (c["lip_outer"] if q.startswith("8") else 1.0)
-                terms.append(Term(q, Z, mid, Z, share))
+                for part, outer_share in ((1, c["lip_outer_push"]), (-1, c["lip_outer"])):
+                    share = outer_share if q == outer else c["lip_side"] * (outer_share if q.startswith("8") else 1.0)
+                    terms.append(Term(q, Z, mid, Z, share, part=part))
+            for p in slope:
+                terms.append(Term(p, Z, mid, Z, 0.5 * c["corner_lip"], part=1))
         # follow: points no FAP moves.
         for axis in (X, Y, Z):
             terms += [Term("3.9", axis, "3.3", axis, 0.5), Term("3.9", axis, "5.3", axis, 0.5),
                       Term("3.13", axis, "3.1", axis, c["crease_lid"]), Term("3.13", axis, "4.3", axis, c["crease_brow"])]
+            if axis == Y:  # the nose's base sits on the upper lip and goes part of its way up or down
+                terms += [Term("9.15", Y, "8.1", Y, c["nose_base"]), Term("9.5", Y, "8.5", Y, c["nose_base"])]
             if all(p in fp for p in ("8.1", "8.5", "8.10")):
                 t = float(np.clip((fp["8.10"][0] - fp["8.1"][0]) / (fp["8.5"][0] - fp["8.1"][0]), 0.0, 1.0))
                 terms += [Term("8.10", axis, "8.1", axis, 1.0 - t), Term("8.10", axis, "8.5", axis, t)]
         # cheek; the chin's boss under the lower lip.
         terms.append(Term("5.1", Y, "5.3", Y, c["cheek_lift"]))
+        mouth_corner = "8.3" if "8.3" in fp else "2.4"
+        if "5.1" in fp and mouth_corner in fp:
+            terms.append(Term("5.1", Y, mouth_corner, Y, c["cheek_corner"]))
+            terms.append(Term("5.1", X, mouth_corner, X, c["cheek_side"]))
+            cheek_slope = self._profile_slope(skin, "5.1", X, 0.2 * mw0)
+            terms.append(Term("5.1", Z, mouth_corner, X, c["cheek_side"] * cheek_slope))
         terms.append(Term("5.3", Z, "5.3", Y, c["cheek_forward"]))
         terms.append(Term("5.1", Z, "5.3", Y, c["cheek_forward"] * c["cheek_lift"]))
         terms.append(Term("2.10", Y, "8.2", Y, c["chin_follow"]))
+        terms.append(Term("2.10", Z, "2.3", Z, c["chin_push"], part=1))
         # brow: slide, spread as it rises, drawn in as it falls.
         for b in BROWS:
             if b in fp:
@@ -256,20 +314,72 @@ class OpenAxes:
                         m[ctrl, Y, half + f.pitch - 1] -= vertical * radius * au
 
     def _shift_setup(self, index, n: int):
-        """Controls of the midline lip points, and the corners' lateral FAPs (left, right)."""
-        targets = [c for p in MIDLINE_LIPS for c, _ in index.get(p, ())]
+        """Controls of the midline points above and on the jaw, the corners' motion along the
+        face's x per FAP value (left, right) and the jaw's (2.1's shift)."""
+        upper = [c for p in SHIFTED_UPPER for c, _ in index.get(p, ())]
+        lower = [c for p in SHIFTED_LOWER for c, _ in index.get(p, ())]
         rows = [self._source_row(p, X, 0)[:N_FAPS] * (self.side(p) or 1.0) for p in ("2.4", "2.5") if p in self._fp]
-        return (np.array(targets, int), np.array(rows)) if len(rows) == 2 and targets else None
+        if len(rows) != 2 or not (upper or lower):
+            return None
+        jaw = self._source_row("2.1", X, 0)[:N_FAPS] if "2.1" in self._fp else np.zeros(N_FAPS)
+        return np.array(upper, int), np.array(lower, int), np.array(rows), jaw
+
+    def _puff_setup(self, index, skin: np.ndarray, c: dict[str, float]) -> list[Puff]:
+        """Per cheek (5.1, 5.2) with a puff FAP: its controls and its skin's normal, in the lateral frame."""
+        from scipy.spatial import cKDTree
+
+        out = []
+        tree = cKDTree(skin) if len(skin) else None
+        normals = None
+        for cheek, corner in (("5.1", "8.3" if "8.3" in self._fp else "2.4"), ("5.2", "8.4" if "8.4" in self._fp else "2.5")):
+            puff = [f for f in FAPS if f.kind == "translation" and f.feature_point == cheek and abs(f.direction[X]) > 0]
+            if cheek not in self._fp or corner not in self._fp or not puff or cheek not in index or tree is None:
+                continue
+            if normals is None:
+                surface = max((p for p in self.face.parts.values() if p.role == "skin"), key=lambda p: len(p.vertices))
+                normals = surface.vertex_normals()
+            n = normals[tree.query(self._fp[cheek])[1]]
+            ratio = np.array([0.0, n[Y], n[Z]]) / max(abs(float(n[X])), 1e-9)
+            ratio *= min(1.0, PUFF_MOST / max(float(np.linalg.norm(ratio)), 1e-9))
+            f = puff[0]
+            corner_row = self._source_row(corner, X, 0)[:N_FAPS]  # lateral, outward +
+            out.append(Puff(cheek, self.side(cheek) or 1.0, f.number - 1,
+                            float(f.direction[X] * self._units[f.number - 1]) * (self.side(cheek) or 1.0),
+                            c["cheek_side"] * corner_row, np.array([i for i, _ in index[cheek]], int),
+                            np.array([g for _, g in index[cheek]]), ratio))
+        return out
 
     # ------------------------------------------------------------------ per frame
-    def add(self, v: np.ndarray, dq: np.ndarray) -> None:
-        """Add the open axes' anatomy for FAP values `v` to the controls' displacements `dq`."""
+    def add(self, v: np.ndarray, dq: np.ndarray, sent: np.ndarray | None = None) -> None:
+        """Add the open axes' anatomy for FAP values `v` (`sent`: which were sent, 68 bools; None:
+        those not 0) to the controls' displacements `dq`."""
         f = self._features
         np.maximum(v, 0.0, out=f[:N_FAPS])
         np.minimum(v, 0.0, out=f[N_FAPS:])
         dq += (self._matrix @ f).reshape(dq.shape)
+        for p in self.puffs:
+            excess = self.puff_excess(p, v, sent)
+            if excess:
+                dq[p.controls] += excess * p.gains[:, None] * p.ratio
         if self._shift is not None:
-            targets, rows = self._shift
+            upper, lower, rows, jaw = self._shift
             a, b = rows @ v  # the corners' motion along the face's x
             if a * b > 0:
-                dq[targets, X] += np.sign(a) * np.sqrt(a * b)
+                m = np.sign(a) * max(abs(a), abs(b))
+                dq[upper, X] += m
+                beyond = m - jaw @ v  # what the jaw's own shift does not already carry
+                if beyond * m > 0:
+                    dq[lower, X] += beyond
+
+    @staticmethod
+    def puff_excess(p: Puff, v: np.ndarray, sent: np.ndarray | None) -> float:
+        """How far (outward, in the face's units) a cheek moves beyond what its mouth corner
+        carries it: it is puffed, and the skin bulges along its normal (the FAP gives the lateral
+        part). Only a sent puff says so (`sent` None: the FAPs not 0 are)."""
+        if not (v[p.fap] != 0 if sent is None else sent[p.fap]):
+            return 0.0
+        own = float(v[p.fap] * p.unit)
+        excess = own - float(p.corner @ v)
+        # A cheek that lags behind its corner is not sucked in, nor one that runs ahead of a corner
+        # drawn in puffed out: only motion beyond the corner's, in the cheek's own direction.
+        return excess if excess * own > 0 else 0.0
