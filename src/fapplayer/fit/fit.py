@@ -6,10 +6,11 @@ without ever making a monster.
    Either way a target may be measured along some axes only (a front photo gives x and y): the
    others are taken from where the fitted face puts the point.
 2. What is left, the residual, is judged before DFFD moves it:
-   - the mouth stays closed: inner upper and lower lip points (2.2/2.3, 2.6/2.8, 2.7/2.9) and
-     the inner and outer mouth corners (2.4/8.3, 2.5/8.4) move up or down by the mean of their
-     residuals' vertical parts, so the lips keep the gap they have at rest (neither opens nor
-     crosses), while a lip may still stand forward of the other;
+   - the mouth stays closed: inner upper and lower lip points (2.2/2.3, 2.6/2.8, 2.7/2.9) move
+     up or down by the mean of their residuals' vertical parts, and the inner mouth corners
+     (2.4, 2.5) by their outer corners' (8.3, 8.4: what a photo shows of a corner), so the lips
+     keep the gap they have at rest (neither opens nor crosses), while a lip may still stand
+     forward of the other;
    - the eyes stay round: the lid and corner points of an eye move by the similarity closest to
      their residuals (the eye as a whole may move and grow, not fold);
    - a residual larger than PLAUSIBLE (a share of the eye separation) is implausible for a face
@@ -46,6 +47,7 @@ SHRINK = 0.7  # a control that breaks the shape bound moves this share of what i
 SHAPE_ROUNDS = 60
 #: Lip points that touch at rest: inner upper and lower lip, inner and outer mouth corner.
 LIP_PAIRS = (("2.2", "2.3"), ("2.6", "2.8"), ("2.7", "2.9"), ("2.4", "8.3"), ("2.5", "8.4"))
+OUTER_CORNERS = ("8.3", "8.4")
 #: A point left short by the shape bound is named when it is farther than this from its target
 #: (a share of the eye separation; less is within a detector's error).
 SHORT_WARNING = 0.03
@@ -133,7 +135,9 @@ def _settle_residual(ids: list[str], predicted: np.ndarray, residual: np.ndarray
     for upper, lower in LIP_PAIRS:
         if upper in index and lower in index:
             i, j = index[upper], index[lower]
-            mean = (residual[i] + residual[j]) @ up / 2
+            # The inner corner (2.4) follows the outer one (8.3), the point a photo shows; upper
+            # and lower lip meet half way.
+            mean = residual[j] @ up if lower in OUTER_CORNERS else (residual[i] + residual[j]) @ up / 2
             residual[i] += (mean - residual[i] @ up) * up
             residual[j] += (mean - residual[j] @ up) * up
     for eye in EYES:
@@ -145,14 +149,22 @@ def _settle_residual(ids: list[str], predicted: np.ndarray, residual: np.ndarray
 
 def fit_person(face: FaceModel, targets: Mapping[str, object], *, name: str | None = None,
                modes: Mapping[str, np.ndarray] | None = None, measured: Mapping[str, object] | None = None,
-               noise: float | None = None, bound: float = SHAPE_BOUND, lattice_margin: float = 0.5) -> Fit:
+               noise: float | None = None, bound: float = SHAPE_BOUND, lattice_margin: float = 0.5,
+               identity: IdentityFit | None = None) -> Fit:
     """`face` fitted to `targets` ({"2.1": (x, y, z), ...}, any subset of its points; `measured`
-    says which axes of each are measured, default all): identity, then DFFD on the residual."""
+    says which axes of each are measured, default all): identity, then DFFD on the residual.
+
+    `identity`, when given, is the identity and pose found already (from more than these
+    targets: a photo's whole face mesh and outline, fit/photos.py); with no weights, the face's
+    own shape placed by a similarity."""
     from ..dffd import bounding_lattice, sibson_coordinates
 
     ids, goal, mask, skipped = parse_targets(face, targets, measured)
-    identity = None
-    if modes is not None:
+    with_modes = modes is not None or (identity is not None and identity.weights.size > 0)
+    if identity is not None:
+        shaped = identity.face
+        s, rot, t = identity.scale, identity.rotation, identity.translation
+    elif modes is not None:
         identity = fit_identity(face, targets, modes, measured=measured, noise=noise)
         shaped = identity.face
         s, rot, t = identity.scale, identity.rotation, identity.translation
@@ -174,7 +186,7 @@ def fit_person(face: FaceModel, targets: Mapping[str, object], *, name: str | No
     report = Fit(face, identity, s, rot, t)
     report.settled = [k for k, a, b in zip(ids, raw, residual) if np.linalg.norm(a - b) > 1e-9 * es]
     size = np.linalg.norm(residual, axis=1) / es
-    limit = PLAUSIBLE[modes is not None]
+    limit = PLAUSIBLE[with_modes]
     for i in np.flatnonzero(size > limit):
         report.implausible[ids[i]] = float(size[i])
         residual[i] *= limit / size[i]

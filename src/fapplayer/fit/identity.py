@@ -36,7 +36,7 @@ from .targets import eye_separation, parse_targets
 NOISE = 0.025
 #: A point whose misfit is more than ROBUST sigma counts with weight ROBUST sigma / misfit (Huber).
 ROBUST = 2.0
-ROUNDS = 200
+ROUNDS = 100
 TOLERANCE = 1e-6  # stop when no weight changes more than this in a round
 
 
@@ -88,50 +88,150 @@ def solve_identity(rest: np.ndarray, basis: np.ndarray, goal: np.ndarray, measur
                                                                          np.ndarray]:
     """(w, s, R, t, rho) for points `rest` (m, 3) with modes `basis` (m, 3, K) and `goal` (m, 3)
     measured where `measured` (m, 3) is true; sigma0 is the noise in the face's units."""
+    point, axis = np.nonzero(np.asarray(measured, bool))
+    return solve_rows(rest, basis, point, np.eye(3)[axis], np.asarray(goal, float)[point, axis], sigma0,
+                      noise_scale=noise_scale)
+
+
+@dataclass(frozen=True)
+class SideRows:
+    """Measurements on a side photo (sideview.SideView): row j says that point `point[j]`, seen
+    on the side photo, lies at `value[j]` along the unit `normal[j]` (side pixels, orthographic)."""
+
+    point: np.ndarray  # (n,)
+    normal: np.ndarray  # (n, 2)
+    value: np.ndarray  # (n,)
+    view: object  # sideview.SideView: where to start; its u offset is held (the depth's origin is free)
+    turn_sigma: float = 0.1  # radians: the prior on the nod between the photos
+
+
+def solve_rows(rest: np.ndarray, basis: np.ndarray, point: np.ndarray, direction: np.ndarray, value: np.ndarray,
+               sigma0: float, *, noise_scale: np.ndarray | None = None,
+               start: tuple[np.ndarray, float, np.ndarray, np.ndarray] | None = None,
+               side: SideRows | None = None):
+    """(w, s, R, t, rho), and the side view last when `side` is given, from measurements along
+    directions: row j says that point `point[j]` (rest (m, 3), modes basis (m, 3, K)), placed by
+    s R (.) + t, lies at `value[j]` along the unit `direction[j]` (a front photo measures x and
+    y, a silhouette the outline's normal). `side` adds measurements on a side photo, whose view
+    is solved for with the rest.
+
+    `noise_scale` (m,) multiplies sigma0 per point; `start` = (w, s, R, t) continues from an
+    earlier solution. Gauss-Newton: weights, scale, place, a small turn and the side view's
+    scale, nod and height, all at once, with the prior w ~ N(0, 1), then the Huber weights.
+    """
+    from scipy.linalg import cho_factor, cho_solve
+
+    from ..geometry import rotation
+    from .sideview import SideView
+
+    rest = np.asarray(rest, float)
+    basis = np.asarray(basis, float)
+    point = np.asarray(point, np.int64)
+    direction = np.asarray(direction, float).reshape(-1, 3)
+    value = np.asarray(value, float)
     m, _, k = basis.shape
-    measured = np.asarray(measured, bool)
-    rows = measured.reshape(-1)
     per_point = np.ones(m) if noise_scale is None else np.asarray(noise_scale, float)
-    if rows.sum() < 4:
+    if len(point) + (0 if side is None else len(side.point)) < 4:
         raise MissingFeaturePointsError("fitting identity modes needs at least 4 measured coordinates")
-    w = np.zeros(k)
     rho = np.ones(m)
-    # A first scale and place with R = I, from the measured coordinates alone.
-    design = np.concatenate([rest.reshape(-1, 1), np.tile(np.eye(3), (m, 1))], axis=1)[rows]
-    (s, *t), *_ = np.linalg.lstsq(design, goal.reshape(-1)[rows], rcond=None)
-    t = np.array(t)
-    if not s > 0:
-        s = 1.0
-    rot = np.eye(3)
-    for round_ in range(ROUNDS):
+    if start is None:
+        w = np.zeros(k)
+        # A first scale and place with R = I from the measurements alone, then the rotation that
+        # best matches the points completed with that placement where they are not measured.
+        design = np.concatenate([np.einsum("jc,jc->j", direction, rest[point])[:, None], direction], axis=1)
+        (s, *t), *_ = np.linalg.lstsq(design, value, rcond=None)
+        t = np.array(t)
+        if not s > 0:
+            s = 1.0
+        filled = s * rest + t
+        gap = value - np.einsum("jc,jc->j", direction, filled[point])
+        np.add.at(filled, point, direction * gap[:, None])
+        _, rot, _ = similarity(rest, filled)
+    else:
+        w, s, rot, t = (np.array(start[0], float), float(start[1]), np.array(start[2], float),
+                        np.array(start[3], float))
+    view = None if side is None else side.view
+    n_view = 0 if side is None else 3  # a, theta, v offset
+    size = 7 + n_view + k
+    profile_map = None if side is None else np.array([[0.0, 0.0, side.view.sign], [0.0, -1.0, 0.0]])  # q -> m
+
+    def residuals(w, s, rot, t, view):
         shaped = rest + basis @ w
-        filled = np.where(measured, goal, s * shaped @ rot.T + t)
-        _, rot, _ = similarity(shaped, filled, rho)
-        # (s, t, v = s w) for this rotation: linear least squares with the prior on w = v / s.
-        turned_rest = rest @ rot.T  # (m, 3)
-        turned_basis = np.einsum("ij,mjk->mik", rot, basis)  # (m, 3, K)
-        design = np.concatenate([turned_rest.reshape(-1, 1), np.tile(np.eye(3), (m, 1)),
-                                 turned_basis.reshape(3 * m, k)], axis=1)
-        sigma = sigma0 * s * np.repeat(per_point, 3)
-        weight = (np.sqrt(np.repeat(rho, 3)) / sigma)[rows]
-        a = design[rows] * weight[:, None]
-        b = goal.reshape(-1)[rows] * weight
-        prior = np.zeros((k, 4 + k))
-        prior[:, 4:] = np.eye(k) / s
-        solution, *_ = np.linalg.lstsq(np.concatenate([a, prior]), np.concatenate([b, np.zeros(k)]), rcond=None)
-        s_new, t = float(solution[0]), solution[1:4]
+        q = s * shaped @ rot.T + t
+        gaps = value - np.einsum("jc,jc->j", direction, q[point])
+        side_gaps = None
+        if side is not None:
+            seen = view.a * (q[side.point] @ profile_map.T) @ view.turn().T + view.offset
+            side_gaps = side.value - np.einsum("jc,jc->j", side.normal, seen)
+        return shaped, q, gaps, side_gaps
+
+    for round_ in range(ROUNDS):
+        shaped, q, gaps, side_gaps = residuals(w, s, rot, t, view)
+        turned = q - t  # s R shaped
+        rotated_basis = np.einsum("ij,mjk->mik", rot, basis)  # R A, (m, 3, K)
+
+        def model_columns(pts, dirs):
+            """Columns (s, t, turn, [view], w) of rows measuring dirs . q[pts]."""
+            return np.concatenate([np.einsum("jc,jc->j", dirs, (turned[pts] / s))[:, None], dirs,
+                                   np.cross(turned[pts], dirs), np.zeros((len(pts), n_view)),
+                                   s * np.einsum("jc,jck->jk", dirs, rotated_basis[pts])], axis=1)
+
+        design = [model_columns(point, direction)]
+        resid = [gaps]
+        weight = [rho[point] / (sigma0 * s * per_point[point]) ** 2]
+        if side is not None:
+            turn = view.turn()
+            # side pixel = a Rot(theta) M q + offset: d/dq = a M^T Rot^T n
+            tilde = view.a * (side.normal @ turn) @ profile_map  # (n, 3)
+            cols = model_columns(side.point, tilde)
+            flat = q[side.point] @ profile_map.T  # M q, (n, 2)
+            spun = flat @ turn.T
+            cols[:, 7] = np.einsum("jc,jc->j", side.normal, spun)  # d/da
+            cols[:, 8] = view.a * np.einsum("jc,jc->j", side.normal, spun @ np.array([[0.0, 1.0], [-1.0, 0.0]]))  # d/dtheta
+            cols[:, 9] = side.normal[:, 1]  # d/d(v offset)
+            design.append(cols)
+            resid.append(side_gaps)
+            weight.append(rho[side.point] / (sigma0 * s * view.a * per_point[side.point]) ** 2)
+        design, resid, weight = np.concatenate(design), np.concatenate(resid), np.concatenate(weight)
+        normal = design.T @ (design * weight[:, None])
+        rhs = design.T @ (resid * weight)
+        prior = slice(7 + n_view, size)
+        normal[prior, prior] += np.eye(k)
+        rhs[prior] -= w
+        if side is not None:
+            normal[8, 8] += 1.0 / side.turn_sigma ** 2
+            rhs[8] -= view.theta / side.turn_sigma ** 2
+        # Columns scaled to a unit diagonal. A coordinate nothing measures (the depth of a front
+        # photo alone) is held instead of making the system singular, and the turn is damped a
+        # little (no bias where it converges, at no turn).
+        diag = np.sqrt(np.diag(normal))
+        unmeasured = diag <= 1e-12 * diag.max()
+        diag[unmeasured] = 1.0
+        scaled = normal / np.outer(diag, diag)
+        scaled[unmeasured, unmeasured] = 1.0
+        scaled[4:7, 4:7] += 1e-6 * np.eye(3)
+        step = cho_solve(cho_factor(scaled), rhs / diag) / diag
+        s_new = s + step[0]
         if not s_new > 0:
             raise MissingFeaturePointsError("the targets cannot be matched by a face of positive size")
-        w_new = solution[4:] / s_new
-        done = np.abs(w_new - w).max(initial=0.0) < TOLERANCE and abs(s_new - s) < TOLERANCE * s and round_ > 5
-        w, s = w_new, s_new
-        predicted = s * (rest + basis @ w) @ rot.T + t
-        misfit = np.sqrt(np.sum(np.where(measured, goal - predicted, 0.0) ** 2, axis=1))
+        angle = float(np.linalg.norm(step[4:7]))
+        w, s, t = w + step[7 + n_view:], s_new, t + step[1:4]
+        rot = rotation(step[4:7], angle) @ rot
+        if side is not None:
+            view = SideView(view.a + step[7], view.theta + step[8], view.offset + np.array([0.0, step[9]]), view.sign)
+        done = (np.abs(step[7 + n_view:]).max(initial=0.0) < TOLERANCE and abs(step[0]) < TOLERANCE * s
+                and angle < TOLERANCE and (side is None or abs(step[7]) < TOLERANCE * view.a))
+        _, _, gaps, side_gaps = residuals(w, s, rot, t, view)
+        sq = np.bincount(point, gaps * gaps, minlength=m)
+        if side is not None:
+            sq += np.bincount(side.point, (side_gaps / view.a) ** 2, minlength=m)
         limit = ROBUST * sigma0 * s * per_point
-        rho = np.minimum(1.0, limit / np.maximum(misfit, 1e-300))
-        if done:
+        rho = np.minimum(1.0, limit / np.maximum(np.sqrt(sq), 1e-300))
+        if done and round_ > 1:
             break
-    return w, s, rot, t, rho
+    if side is None:
+        return w, s, rot, t, rho
+    return w, s, rot, t, rho, view
 
 
 def fit_identity(face: FaceModel, targets: Mapping[str, object], modes: Mapping[str, np.ndarray], *,
