@@ -74,7 +74,7 @@ def play_loop(streams: list[Path], out: Path, size: str) -> float:
 
 
 def play_in_process(streams: list[Path], out: Path, size: str) -> float:
-    code = ("import sys, time; from fapplayer.heads import default_face; from fapplayer.player import play; "
+    code = ("import sys, time; from fapplayer.heads import default_face; from fapplayer.play import play; "
             "t0 = time.perf_counter(); face = default_face(); size = tuple(map(int, sys.argv[2].split('x'))); "
             "[play(s, sys.argv[1] + '/' + s.rsplit('/', 1)[1][:-4] + '.mp4', face=face, size=size, "
             "progress=False) for s in sys.argv[3:]]; print(time.perf_counter() - t0)")

@@ -168,3 +168,41 @@ def test_every_unit_named_exists_or_is_announced(unit, layer, _):
     root = Path(modules.ROOT)
     folder = root / unit.replace(".", "/")
     assert folder.is_dir() or folder.with_suffix(".py").is_file() or unit in ("web", "export", "fit", "meshgraph")
+
+
+@pytest.mark.parametrize("path", ["fapplayer.face.model:FaceModel", "fapplayer.face.model:FacePart",
+                                  "fapplayer.face.model:FeaturePoint", "fapplayer.mpeg4.fapu:Fapu",
+                                  "fapplayer.stream:FapStream", "fapplayer.errors:FapFormatError",
+                                  "fapplayer.errors:FaceFormatError", "fapplayer.batch.worker:Job",
+                                  "fapplayer.batch.items:BatchItem", "fapplayer.batch.report:ItemStatus",
+                                  "fapplayer.face:builtin_head", "fapplayer.face.ict:ict_number"])
+def test_the_paths_pickles_and_earlier_scripts_use_still_resolve(path):
+    """A pickle names its classes by module and name (batch jobs cross processes, the ICT head is
+    cached); ICT's fidelity tool imports 0.1's names. Each must still be found where it was."""
+    import importlib
+    import pickle
+
+    module, name = path.split(":")
+    found = getattr(importlib.import_module(module), name)
+    if isinstance(found, type) and not issubclass(found, BaseException):
+        assert pickle.whichmodule(found, name) in (module, found.__module__)
+
+
+#: Functions allowed past MAX_FUNCTION_LINES, with why (their docstrings say so too).
+LONG_FUNCTIONS = {"fapplayer.dffd.sibson_kernel:sibson_kernel": "a numba kernel compiled to one loop"}
+MAX_FILE_LINES, MAX_FUNCTION_LINES = 500, 120
+
+
+def test_no_source_file_over_500_lines_and_no_function_over_120():
+    """The house stays easy to live in: small modules, functions that fit on a screen."""
+    long_files, long_functions = [], []
+    for module, path in modules.package_modules().items():
+        text = path.read_text(encoding="utf-8")
+        if len(text.splitlines()) > MAX_FILE_LINES:
+            long_files.append(f"{module}: {len(text.splitlines())} lines")
+        for node in ast.walk(ast.parse(text)):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                size = node.end_lineno - node.lineno + 1
+                if size > MAX_FUNCTION_LINES and f"{module}:{node.name}" not in LONG_FUNCTIONS:
+                    long_functions.append(f"{module}:{node.name}: {size} lines")
+    assert long_files == [] and long_functions == []

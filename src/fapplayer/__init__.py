@@ -1,7 +1,7 @@
 """fapplayer: play and render MPEG-4 facial animation (FAP streams) with DFFD."""
 from .errors import FapFormatError, FapplayerError
+from .version import __version__
 
-__version__ = "0.1.0"
 __all__ = ["FapFormatError", "FapStream", "FapplayerError", "__version__", "read_fap", "write_fap"]
 
 # The stream names load numpy; loaded when first used, `import fapplayer.cli` stays light, so the

@@ -10,20 +10,44 @@ from __future__ import annotations
 import numpy as np
 
 
-def rotation(axis, angle: float) -> np.ndarray:
-    """3x3 matrix of a right-handed turn by `angle` radians about `axis` (any length; zero: no turn)."""
+def _turn(axis, c, s):
+    """The entries (rows of three) of a turn with cosine c and sine s about `axis` (unit): the one
+    rotation formula, for scalars or arrays of angles alike."""
+    x, y, z = axis
+    t = 1.0 - c
+    return ((c + x * x * t, x * y * t - z * s, x * z * t + y * s),
+            (y * x * t + z * s, c + y * y * t, y * z * t - x * s),
+            (z * x * t - y * s, z * y * t + x * s, c + z * z * t))
+
+
+def _unit(axis) -> np.ndarray | None:
     axis = np.asarray(axis, float)
     norm = float(np.linalg.norm(axis))
-    if norm == 0.0:
-        return np.eye(3)  # VRML writers emit "0 0 0 0" (or an angle with no axis) for "no rotation"
-    x, y, z = axis / norm
-    c, s = np.cos(angle), np.sin(angle)
-    t = 1.0 - c
-    return np.array([
-        [c + x * x * t, x * y * t - z * s, x * z * t + y * s],
-        [y * x * t + z * s, c + y * y * t, y * z * t - x * s],
-        [z * x * t - y * s, z * y * t + x * s, c + z * z * t],
-    ])
+    return None if norm == 0.0 else axis / norm  # VRML writers emit "0 0 0 0" for "no rotation"
+
+
+def rotation(axis, angle: float) -> np.ndarray:
+    """3x3 matrix of a right-handed turn by `angle` radians about `axis` (any length; zero: no turn)."""
+    unit = _unit(axis)
+    if unit is None:
+        return np.eye(3)
+    return np.array(_turn(unit, np.cos(angle), np.sin(angle)))
+
+
+def rotations(axis, angles) -> np.ndarray:
+    """(n, 3, 3) matrices of right-handed turns by each of `angles` (radians) about one `axis`."""
+    angles = np.asarray(angles, float).reshape(-1)
+    unit = _unit(axis)
+    if unit is None:
+        return np.broadcast_to(np.eye(3), (len(angles), 3, 3)).copy()
+    return np.stack([np.stack(row, -1) for row in _turn(unit, np.cos(angles), np.sin(angles))], -2)
+
+
+def rotation_angle(r: np.ndarray) -> np.ndarray:
+    """The angle in [0, pi] of each rotation matrix of `r` (..., 3, 3) (`axis_angle`'s, for many)."""
+    r = np.asarray(r, float)
+    w = np.stack([r[..., 2, 1] - r[..., 1, 2], r[..., 0, 2] - r[..., 2, 0], r[..., 1, 0] - r[..., 0, 1]], -1)
+    return np.arctan2(0.5 * np.linalg.norm(w, axis=-1), 0.5 * (np.trace(r, axis1=-2, axis2=-1) - 1.0))
 
 def axis_angle(r: np.ndarray) -> tuple[float, np.ndarray]:
     """(angle in [0, pi], unit axis) of a rotation matrix: `rotation`'s inverse (axis x for no turn)."""

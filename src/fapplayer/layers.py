@@ -21,6 +21,7 @@ UNITS: tuple[tuple[str, int, str], ...] = (
     ("meshgraph", 0, "a mesh's connectivity: vertex adjacency, edges, the welded graph of parts"),
     ("modules", 0, "the package's modules and the imports between them, read from source"),
     ("layers", 0, "this floor plan: the units, their layers, the allowed exceptions"),
+    ("version", 0, "the package's version, the one place it is written"),
     ("files", 1, "the one atomic writer, output checks, partial files"),
     ("options", 1, "sizes, views, colours, backends, frame rates (no numpy)"),
     ("images", 2, "the one bounded image reader and the PNG writer"),

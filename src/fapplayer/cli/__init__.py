@@ -1,4 +1,4 @@
-"""The `fapplayer` command: play | batch | sheet | info | fit | compare | say | visemes | demo.
+"""The `fapplayer` command: play | batch | sheet | info | fit | compare | say | visemes | export | view | demo.
 
 - parser.py: the argument parser; args.py: what the arguments mean; commands.py: one function
   a sub-command.

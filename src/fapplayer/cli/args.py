@@ -7,10 +7,15 @@ from ..errors import FapplayerError
 from ..options import BACKEND_NAMES, COLOR_NAMES, VIEWS, parse_color, parse_size
 
 
-def add_render_arguments(parser, default_size: str) -> None:
-    """The face and picture options `fapplayer play` and `sheet` share."""
+def add_face_arguments(parser) -> None:
+    """--face MESH and --fdp FDP, which every command that poses a face takes."""
     parser.add_argument("--face", metavar="MESH", help="face mesh (VRML, OBJ, PLY, GLB); default the built-in head")
     parser.add_argument("--fdp", metavar="FDP", help="feature points of --face (Xface .fdp or JSON)")
+
+
+def add_render_arguments(parser, default_size: str) -> None:
+    """The face and picture options `fapplayer play` and `sheet` share."""
+    add_face_arguments(parser)
     parser.add_argument("--size", default=default_size, metavar="WxH", help=f"picture size (default {default_size})")
     parser.add_argument("--view", choices=tuple(VIEWS), default="front")
     parser.add_argument("--background", default="studio", metavar="COLOUR",

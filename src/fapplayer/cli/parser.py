@@ -5,7 +5,7 @@ import argparse
 
 from ..options import BACKEND_NAMES
 from . import commands
-from .args import add_render_arguments
+from .args import add_face_arguments, add_render_arguments
 
 #: Each sub-command and its one-line help, in the order `fapplayer --help` lists them.
 COMMANDS = {
@@ -17,6 +17,8 @@ COMMANDS = {
     "fit": "personalise the generic head to measured feature points, or to photos",
     "say": "speak a text with eSpeak NG: a talking-head video with the speech muxed in",
     "visemes": "phoneme timings (MBROLA .pho, Praat TextGrid) -> a .fap stream",
+    "export": "a .fap stream on a face as glTF 2.0 animation (.glb) for Blender or three.js",
+    "view": "the head in your browser: orbit, a timeline, a stream with its sound, drop files",
     "demo": "render the built-in demonstration (what `make demo` runs)",
 }
 
@@ -93,8 +95,8 @@ def _fit_arguments(p: argparse.ArgumentParser) -> None:
 def _say_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("text", help='what to say (- reads it from standard input)')
     p.add_argument("-o", "--output", required=True, metavar="OUT", help="OUT.mp4, OUT.gif or frames/%%05d.png")
-    p.add_argument("--voice", default="en-us", help="an eSpeak NG voice or language: en-us, en-gb, de, fr, zh... "
-                   "(`espeak-ng --voices`; default en-us)")
+    p.add_argument("--voice", help="an eSpeak NG voice or language: en-us, en-gb, de, fr, cmn, yue... "
+                   "(`espeak-ng --voices`; default cmn for Chinese characters, else en-us)")
     p.add_argument("--rate", type=int, default=175, metavar="WPM", help="words per minute, 80-450 (default 175)")
     p.add_argument("--expression", metavar="NAME:INTENSITY", help="an expression held under the speech (FAP 2), "
                    "e.g. joy:0.6")
@@ -102,6 +104,9 @@ def _say_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--fps", type=float, default=25.0, help="frame rate of the stream and the video (default 25)")
     p.add_argument("--fap", metavar="OUT.fap", help="keep the FAP stream")
     p.add_argument("--wav", metavar="OUT.wav", help="keep the speech audio")
+    p.add_argument("--seed", type=int, default=0, metavar="N", help="draw of the blinks, gaze and head motion "
+                   "(default 0; the same N gives the same stream)")
+    p.add_argument("--still", action="store_true", help="the mouth only: no blinks, gaze or head motion")
 
 
 def _visemes_arguments(p: argparse.ArgumentParser) -> None:
@@ -112,7 +117,33 @@ def _visemes_arguments(p: argparse.ArgumentParser) -> None:
                    help="how the phonemes are written (default: guessed from the labels)")
     p.add_argument("--tier", help="the TextGrid tier of phones (default: the one named phones, or the only one)")
     p.add_argument("--expression", metavar="NAME:INTENSITY", help="an expression held under the speech, e.g. joy:0.6")
+    p.add_argument("--life", action="store_true", help="add blinks, gaze, head motion and brow raises")
+    p.add_argument("--seed", type=int, default=0, metavar="N", help="draw of --life's motions (default 0)")
     p.add_argument("--quiet", action="store_true", help="no summary line")
+
+
+def _export_arguments(p: argparse.ArgumentParser) -> None:
+    p.description = ("Write the face, its FAP morph targets, its jaw, neck, head and eye joints and the stream "
+                     "as a glTF animation (docs/gltf.md).")
+    p.add_argument("stream", nargs="?", help="the .fap stream (not with --face-only)")
+    p.add_argument("-o", "--output", required=True, metavar="OUT.glb")
+    p.add_argument("--audio", metavar="WAV", help="the stream's sound: copied beside OUT.glb, named in its extras")
+    add_face_arguments(p)
+    p.add_argument("--blender", action="store_true",
+                   help="morph targets split by sign with weights in 0..1 (Blender clamps negative shape-key weights)")
+    p.add_argument("--face-only", action="store_true", help="the rigged face and its FAP morph basis, no animation")
+    p.add_argument("--quiet", action="store_true", help="no summary line")
+
+
+def _view_arguments(p: argparse.ArgumentParser) -> None:
+    p.description = ("Serve a local page on 127.0.0.1 that plays the face (and STREAM with --audio) in three.js; "
+                     "drop a .fap or a .wav on it. --html writes one file instead.")
+    p.add_argument("stream", nargs="?", help="a .fap stream to play (or drop one on the page)")
+    p.add_argument("--audio", metavar="WAV", help="the stream's sound (the page's clock)")
+    add_face_arguments(p)
+    p.add_argument("--html", metavar="OUT.html", help="write one self-contained page that opens from disk, and exit")
+    p.add_argument("--port", type=int, default=0, help="the port on 127.0.0.1 (default: a free one)")
+    p.add_argument("--no-browser", action="store_true", help="print the page's address without opening a browser")
 
 
 def _demo_arguments(p: argparse.ArgumentParser) -> None:
@@ -125,7 +156,8 @@ def _demo_arguments(p: argparse.ArgumentParser) -> None:
 #: sub-command's options took a fifth of `fapplayer info`'s own time.
 ARGUMENTS = {"info": _info_arguments, "play": _play_arguments, "batch": _batch_arguments, "sheet": _sheet_arguments,
              "compare": _compare_arguments, "fit": _fit_arguments, "say": _say_arguments,
-             "visemes": _visemes_arguments, "demo": _demo_arguments}
+             "visemes": _visemes_arguments, "export": _export_arguments, "view": _view_arguments,
+             "demo": _demo_arguments}
 
 
 def build_parser(command: str | None = None) -> argparse.ArgumentParser:
