@@ -41,11 +41,12 @@ def frame_points(points: np.ndarray, view: str, aspect: float) -> tuple[np.ndarr
     return pose, float(distance)
 
 
-def project(points: np.ndarray, pose: np.ndarray, size: tuple[int, int]) -> np.ndarray:
-    """(m, 2) pixel positions (column, row) of points seen by the camera at `pose` in a picture of `size`."""
+def project(points: np.ndarray, pose: np.ndarray, size: tuple[int, int], yfov: float = FIELD_OF_VIEW) -> np.ndarray:
+    """(m, 2) pixel positions (column, row) of points seen by the camera at `pose` (vertical field
+    of view `yfov`, radians) in a picture of `size`."""
     width, height = size
     local = (np.asarray(points, float) - pose[:3, 3]) @ pose[:3, :3]  # camera axes; it looks along -z
-    tan = math.tan(FIELD_OF_VIEW / 2)
+    tan = math.tan(yfov / 2)
     x = local[:, 0] / (-local[:, 2] * tan * width / height)
     y = local[:, 1] / (-local[:, 2] * tan)
     return np.stack([(x + 1) * width / 2, (1 - y) * height / 2], axis=1)

@@ -81,9 +81,11 @@ class Renderer:
         background: tuple[float, float, float] = DEFAULT_BACKGROUND,
         backend: str | None = None,
         drawing: Callable[[int, int, float], object] | None = None,
+        camera: tuple[np.ndarray, float] | None = None,
     ):
         """`drawing(width, height, supersampling)` makes the GL side (default gpu.TimedRenderer): benchmarks
-        swap it to compare ways of antialiasing."""
+        swap it to compare ways of antialiasing. `camera` = (pose (4, 4) in the face frame, vertical
+        field of view in radians) replaces the view's framing: a photo's camera, to lay the head over it."""
         width, height = (int(size[0]), int(size[1]))
         if width < 1 or height < 1:
             raise ValueError(f"image size must be positive, got {width}x{height}")
@@ -108,7 +110,12 @@ class Renderer:
         self._pyrender = pyrender
         # FLAT: colours arrive lit from the vertices (lighting.py); pyrender only rasterises.
         self.flags = pyrender.RenderFlags.FLAT
-        pose, distance = frame_points(framing_points(face), view, width / height)
+        if camera is None:
+            pose, distance = frame_points(framing_points(face), view, width / height)
+            yfov = FIELD_OF_VIEW
+        else:
+            pose, yfov = np.asarray(camera[0], float), float(camera[1])
+            distance = float(np.linalg.norm(pose[:3, 3] - framing_points(face).mean(axis=0)))
         lights = [(direction, intensity) for _, direction, intensity in three_point_lights(pose)]
         self.lighting = ThreePointLighting(pose[:3, 3], lights)
         # Role "hidden" (shading shells, a cornea) is animated like the rest but never drawn.
@@ -133,9 +140,10 @@ class Renderer:
             node_pose[:3, 3] = origin  # the buffer holds positions relative to it
             self.scene.add(batch.mesh, name=batch.mesh.name, pose=node_pose)
         camera = pyrender.PerspectiveCamera(
-            yfov=FIELD_OF_VIEW, aspectRatio=width / height, znear=distance * 0.05, zfar=distance * 20
+            yfov=yfov, aspectRatio=width / height, znear=distance * 0.05, zfar=distance * 20
         )
         self.camera_pose = pose
+        self.yfov = yfov
         self.scene.add(camera, pose=pose)
         self._bg_u8 = np.round(np.asarray(self.background) * 255).astype(np.int16)
         self._platform = None
