@@ -219,11 +219,18 @@ class PhotoPoints:
     score: float = 1.0  # the detector's confidence that this is a face
     turn: float = 0.0  # degrees from the camera (front) or from 90 (side)
     warnings: list[str] = field(default_factory=list)
+    mesh: np.ndarray | None = None  # (468, 2) the face mesh's landmarks, pixels (front)
+    facing: float | None = None  # +1 when the face looks towards +u on the photo, -1 towards -u (side)
 
     def as_json(self) -> dict:
         """{"landmarks": {"2.1": [u, v], ...}, "confidence": {...}, ...}: what --front-landmarks reads."""
-        return {"landmarks": {k: [round(float(u), 2), round(float(v), 2)] for k, (u, v) in self.points.items()},
-                "confidence": dict(self.confidence), "score": round(self.score, 4), "turn_degrees": round(self.turn, 1)}
+        doc = {"landmarks": {k: [round(float(u), 2), round(float(v), 2)] for k, (u, v) in self.points.items()},
+               "confidence": dict(self.confidence), "score": round(self.score, 4), "turn_degrees": round(self.turn, 1)}
+        if self.facing is not None:
+            doc["facing"] = 1 if self.facing > 0 else -1
+        if self.mesh is not None:
+            doc["mesh"] = [[round(float(u), 2), round(float(v), 2)] for u, v in self.mesh]
+        return doc
 
 
 @cache
@@ -296,7 +303,8 @@ def front_points(image, path=None, *, landmarker: FaceLandmarker | None = None,
     if calibrated and "front" in calibration():
         apply_offsets(points, {k: v for k, v in calibration()["front"].items() if k not in ("3.5", "3.6")},
                       *_eye_axes(points))
-    return PhotoPoints(points, confidence, depth, faces[0].score * mesh.presence, turn, warnings), mesh
+    return PhotoPoints(points, confidence, depth, faces[0].score * mesh.presence, turn, warnings,
+                       mesh.points[:468, :2].copy()), mesh
 
 
 def refuse_front_face(image, path=None, *, landmarker: FaceLandmarker | None = None) -> None:

@@ -155,4 +155,4 @@ def side_points(image, path=None, *, calibrated: bool = True) -> tuple[PhotoPoin
                 points[k] = points[k] - unit * np.array([dx * x_axis[0], dy])
         if "9.3" in table:  # the origin's own offset moves it last
             points["9.3"] = points["9.3"] - unit * np.array([table["9.3"][0] * x_axis[0], table["9.3"][1]])
-    return PhotoPoints(points, confidence, {}, 1.0, 0.0, warnings), facing
+    return PhotoPoints(points, confidence, {}, 1.0, 0.0, warnings, facing=facing), facing
