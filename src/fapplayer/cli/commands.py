@@ -155,7 +155,8 @@ def fit(args: argparse.Namespace) -> int:
     from ..face.io import load_face, write_face
     from ..face.io.export import face_files
     from ..files import check_outputs, write_text
-    from ..fit import fit_person, photos, read_targets
+    from ..fit import fit_person, read_targets
+    from ..fit.personalise import read_photo
     from ..heads import default_face
 
     output = Path(args.output)
@@ -200,57 +201,26 @@ def fit(args: argparse.Namespace) -> int:
         notes += fitted.warnings
         summary = f"fitted {len(targets)} feature points of {face.name!r}"
     else:
-        front_image = photos.read_photo(args.front)
-        side_image = photos.read_photo(args.side) if args.side else None
-        front, side, facing, front_mask, side_mask = _photo_points(args, front_image, side_image, notes)
-        result = photos.fit_photos(face, front.points, side.points if side else None, modes=modes, facing=facing)
+        from ..fit.personalise import find_points, personalise, read_points
+
+        photos = find_points(read_photo(args.front), read_photo(args.side) if args.side else None,
+                             front_path=args.front, side_path=args.side,
+                             front_given=read_points(args.front_landmarks) if args.front_landmarks else None,
+                             side_given=read_points(args.side_landmarks) if args.side_landmarks else None)
+        result = personalise(photos, face=face if args.face else None, modes=modes,
+                             identity=not args.no_identity, head_outline=args.head_outline)
         notes += result.warnings
-        fitted = photos.photo_texture(result.face, result.pair, front_image, side_image,
-                                      front_mask=front_mask, side_mask=side_mask)
+        fitted = result.face
         for what, path in found_files.items():
-            points = front if "front" in what else side
-            write_text(path, json.dumps(points.as_json(), indent=1) + "\n")
-        _print_found(front, side, result, found_files)
-        summary = f"fitted {len(result.measured)} feature points of {face.name!r} from photos"
+            write_text(path, json.dumps(result.points_json("front" if "front" in what else "side"), indent=1) + "\n")
+        _print_found(photos.front, photos.side, result.fit, found_files)
+        summary = f"fitted {len(result.fit.measured)} feature points of {face.name!r} from photos"
     mesh, fdp = write_face(fitted, args.output, args.fdp_out)
     for note in dict.fromkeys(notes):
         print(f"warning: {note}", file=sys.stderr)
     print(f"{summary}: wrote {mesh} and {fdp}")
     print(f"play it with: fapplayer play STREAM.fap --face {mesh} --fdp {fdp}")
     return 0
-
-
-def _photo_points(args: argparse.Namespace, front_image, side_image, notes: list[str]):
-    """The points on the photos: read from the landmark files given, else found (the photos extra)."""
-    from ..fit import photos
-    from ..fit.landmarks import PhotoPoints
-
-    front_mask = side_mask = None
-    if args.front_landmarks:
-        front = PhotoPoints(photos.read_landmarks(args.front_landmarks), score=1.0)
-        front.confidence = {k: "given" for k in front.points}
-    else:
-        from ..fit.landmarks import front_points
-        front, mesh = front_points(front_image, args.front)
-        front_mask = photos.hull_mask(mesh.points[:468, :2], front_image.size[::-1])
-        notes += front.warnings
-    side, facing = None, None
-    if side_image is not None:
-        if args.side_landmarks:
-            side = PhotoPoints(photos.read_landmarks(args.side_landmarks), score=1.0)
-            side.confidence = {k: "given" for k in side.points}
-        else:
-            from ..fit.landmarks import LandmarkerMissing, refuse_front_face
-            from ..fit.profile import side_points
-            try:
-                refuse_front_face(side_image, args.side)
-            except LandmarkerMissing:
-                pass  # the profile's own points need no model; only this check does
-            side, facing = side_points(side_image, args.side)
-            notes += side.warnings
-        from ..fit.profile import silhouette
-        side_mask = silhouette(side_image)
-    return front, side, facing, front_mask, side_mask
 
 
 def _print_found(front, side, result, written: dict) -> None:

@@ -90,6 +90,9 @@ def _fit_arguments(p: argparse.ArgumentParser) -> None:
                                             "finding them")
     p.add_argument("--no-identity", action="store_true",
                    help="fit the built-in head by DFFD alone, without its identity modes")
+    p.add_argument("--head-outline", action="store_true",
+                   help="the photos show the head's whole outline (short or no hair, a plain background): "
+                        "fit it all round, not the face's profile alone")
 
 
 def _say_arguments(p: argparse.ArgumentParser) -> None:

@@ -147,6 +147,29 @@ def _settle_residual(ids: list[str], predicted: np.ndarray, residual: np.ndarray
             residual[rows] = s * predicted[rows] @ rot.T + t - predicted[rows]
 
 
+def _within_bound(queries, weights, displacement, triangles, linked, bound):
+    """(moved queries, each skin triangle's change of shape, each control's share of its move):
+    DFFD moves the queries by the controls' displacements, less for a control while a triangle it
+    pulls most changes shape by more than `bound` (controls in one `linked` group together)."""
+    factor = np.ones(len(displacement))
+    for _ in range(SHAPE_ROUNDS):
+        moved = queries + weights @ (displacement * factor[:, None])
+        change = shape_change(queries, moved, triangles)
+        bad = np.flatnonzero(np.nan_to_num(change, nan=1.0) > bound)
+        if not len(bad):
+            return moved, change, factor
+        pull = (weights[triangles[bad, 0]] + weights[triangles[bad, 1]] + weights[triangles[bad, 2]]).tocsr()
+        pull = pull.multiply(np.linalg.norm(displacement * factor[:, None], axis=1)[None, :]).tocsr()
+        worst = np.zeros(len(displacement), bool)
+        worst[np.asarray(pull.argmax(axis=1)).ravel()] = True
+        for members in linked:  # settled points shrink together, or the mouth would open after all
+            if worst[members].any():
+                worst[members] = True
+        factor[worst] *= SHRINK
+    factor[:] = 0.0  # the bound cannot be met this way: DFFD does nothing rather than harm
+    return queries.copy(), shape_change(queries, queries, triangles), factor
+
+
 def fit_person(face: FaceModel, targets: Mapping[str, object], *, name: str | None = None,
                modes: Mapping[str, np.ndarray] | None = None, measured: Mapping[str, object] | None = None,
                noise: float | None = None, bound: float = SHAPE_BOUND, lattice_margin: float = 0.5,
@@ -219,28 +242,10 @@ def fit_person(face: FaceModel, targets: Mapping[str, object], *, name: str | No
     weights = sibson_coordinates(np.concatenate([controls, fixed]), queries)[:, : len(controls)].tocsr()
     skin = [(offset[k], shaped.parts[k].faces) for k in names if shaped.parts[k].role == "skin"]
     triangles = np.concatenate([f + o for o, f in skin]) if skin else np.zeros((0, 3), np.int64)
-    factor = np.ones(len(controls))
     control_of = dict(zip(ids, group))
     linked = [np.array(sorted({control_of[k] for k in members if k in control_of}), np.int64)
               for members in (*LIP_PAIRS, *EYES)]
-    for _ in range(SHAPE_ROUNDS):
-        moved = queries + weights @ (displacement * factor[:, None])
-        change = shape_change(queries, moved, triangles)
-        bad = np.flatnonzero(np.nan_to_num(change, nan=1.0) > bound)
-        if not len(bad):
-            break
-        pull = (weights[triangles[bad, 0]] + weights[triangles[bad, 1]] + weights[triangles[bad, 2]]).tocsr()
-        pull = pull.multiply(np.linalg.norm(displacement * factor[:, None], axis=1)[None, :]).tocsr()
-        worst = np.zeros(len(controls), bool)
-        worst[np.asarray(pull.argmax(axis=1)).ravel()] = True
-        for members in linked:  # settled points shrink together, or the mouth would open after all
-            if worst[members].any():
-                worst[members] = True
-        factor[worst] *= SHRINK
-    else:
-        factor[:] = 0.0  # the bound cannot be met this way: DFFD does nothing rather than harm
-        moved = queries.copy()
-        change = shape_change(queries, moved, triangles)
+    moved, change, factor = _within_bound(queries, weights, displacement, triangles, linked, bound)
     report.shape_change = float(np.nanmax(change)) if len(change) else 1.0
 
     _keep_eyes_rigid(shaped, names, offset, rows, queries, moved, goal_used)

@@ -93,6 +93,21 @@ def solve_identity(rest: np.ndarray, basis: np.ndarray, goal: np.ndarray, measur
                       noise_scale=noise_scale)
 
 
+def _first_pose(rest, point, direction, value) -> tuple[float, np.ndarray, np.ndarray]:
+    """(s, R, t): a first scale and place with R = I from the measurements alone, then the rotation
+    that best matches the points completed with that placement where they are not measured."""
+    design = np.concatenate([np.einsum("jc,jc->j", direction, rest[point])[:, None], direction], axis=1)
+    (s, *t), *_ = np.linalg.lstsq(design, value, rcond=None)
+    t = np.array(t)
+    if not s > 0:
+        s = 1.0
+    filled = s * rest + t
+    gap = value - np.einsum("jc,jc->j", direction, filled[point])
+    np.add.at(filled, point, direction * gap[:, None])
+    _, rot, _ = similarity(rest, filled)
+    return float(s), rot, t
+
+
 @dataclass(frozen=True)
 class SideRows:
     """Measurements on a side photo (sideview.SideView): row j says that point `point[j]`, seen
@@ -136,17 +151,7 @@ def solve_rows(rest: np.ndarray, basis: np.ndarray, point: np.ndarray, direction
     rho = np.ones(m)
     if start is None:
         w = np.zeros(k)
-        # A first scale and place with R = I from the measurements alone, then the rotation that
-        # best matches the points completed with that placement where they are not measured.
-        design = np.concatenate([np.einsum("jc,jc->j", direction, rest[point])[:, None], direction], axis=1)
-        (s, *t), *_ = np.linalg.lstsq(design, value, rcond=None)
-        t = np.array(t)
-        if not s > 0:
-            s = 1.0
-        filled = s * rest + t
-        gap = value - np.einsum("jc,jc->j", direction, filled[point])
-        np.add.at(filled, point, direction * gap[:, None])
-        _, rot, _ = similarity(rest, filled)
+        s, rot, t = _first_pose(rest, point, direction, value)
     else:
         w, s, rot, t = (np.array(start[0], float), float(start[1]), np.array(start[2], float),
                         np.array(start[3], float))
@@ -187,7 +192,8 @@ def solve_rows(rest: np.ndarray, basis: np.ndarray, point: np.ndarray, direction
             flat = q[side.point] @ profile_map.T  # M q, (n, 2)
             spun = flat @ turn.T
             cols[:, 7] = np.einsum("jc,jc->j", side.normal, spun)  # d/da
-            cols[:, 8] = view.a * np.einsum("jc,jc->j", side.normal, spun @ np.array([[0.0, 1.0], [-1.0, 0.0]]))  # d/dtheta
+            quarter = spun @ np.array([[0.0, 1.0], [-1.0, 0.0]])  # Rot(theta + 90 degrees) M q
+            cols[:, 8] = view.a * np.einsum("jc,jc->j", side.normal, quarter)  # d/dtheta
             cols[:, 9] = side.normal[:, 1]  # d/d(v offset)
             design.append(cols)
             resid.append(side_gaps)

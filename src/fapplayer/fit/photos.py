@@ -1,309 +1,71 @@
-"""Two orthogonal photos -> 3D feature points, and a texture for the fitted head (DESIGN §1.3).
+"""A head fitted to a front photo and, if given, a side photo (DESIGN §1.3, issue 27).
 
-Landmarks are pixels: the front photo gives (x, y), the side photo (z, y). The two photos are
-brought to one scale with the points marked on both (side v = a * front v + b, least squares),
-then a point is (x from the front, mean of the two y, z from the side). A point marked on one
-photo only borrows the missing coordinate from its mirror partner on the other (faces are
-taken to be symmetric). The pixel-space points are then moved onto the face by a similarity,
-so the targets are in the face's own units and pose, and `fit_face` changes only the shape.
-
-The texture is one atlas per skin part, unwrapped on a vertical cylinder through the part
-(the seam at the back of the head). Each texel is a point of the fitted surface, projected into
-both photos; the colours are blended by the surface normal: front weight n_z^2 where the
-surface faces the camera, side weight the rest (n_x^2 + n_y^2, and all of it behind the ear
-line), so cheeks fade from one photo to the other. The far side of the head reuses the side
-photo (symmetry again).
+What the photos measure, in the front photo's orthographic pixels ("pixel space",
+q = (u, -v, depth towards the front camera); cameras.py takes perspective out):
+- the feature points marked on the front photo: x and y; on the side photo (a 90-degree
+  profile): its own u and v, through the side photo's view (sideview.SideView: scale, nod and
+  place, solved with the head): depth and height (x from the front, z from the side, y from
+  both: the seed's rule);
+- the face mesh's other landmarks on the front photo (MediaPipe's 468, `front_mesh`), each a
+  known point of the built-in head's skin (fit/data/mediapipe_on_ict.npz,
+  tools/calibrate_mesh_points.py): x and y, weighted by how firmly the landmark keeps to its
+  place from person to person;
+- the side photo's silhouette: the head's outline there (outline.rim_outline) lies on it,
+  measured along its normal. By default only the face's profile, from the hairline to the
+  throat, which hair does not hide; with `head_outline` (short or no hair, a plain background,
+  as on renders) all of it, and the front photo's silhouette too.
+The identity (identity.py) is solved on all of these at once, and again with the perspective
+depths, outline matches and rims of the last solution, for a few rounds. DFFD (fit.fit_person)
+then moves the residual of the feature points only: x and y from the front; depth from the side
+photo's points when a person gave them, else from the outline where it faces forward (a found
+profile point may be a mislabelled bump). The fitted head is returned in the generic head's
+units and pose, with the `PhotoPair` that projects it into both photos.
 """
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, replace
-from pathlib import Path
+from dataclasses import dataclass, field
+from functools import cache
+from importlib import resources
 
 import numpy as np
 
-from ..errors import FaceFormatError, MissingFeaturePointsError
-from ..face.io.fdpjson import read_point_json
-from ..face.model import FaceModel, FacePart
-from .align import similarity
+from ..errors import MissingFeaturePointsError
+from ..face.model import FaceModel
+from .cameras import Camera, PhotoPair, photo_camera
+from .outline import Outline, near_cut, profile_region, rim_outline
+from .surface import SurfacePoints
+from .targets import eye_separation
+
+__all__ = ["Camera", "PhotoFit", "PhotoPair", "fit_photos", "photo_camera"]
+
+ROUNDS = 8  # perspective and outline rounds (each re-solves the identity from the last)
+#: Noise of a face-mesh landmark and of an outline point, as multiples of identity.NOISE: the
+#: mesh's landmarks err together (a detector's bias moves its neighbours alike) and a
+#: silhouette's points likewise, so each counts for less than a feature point.
+MESH_NOISE = 2.0
+OUTLINE_NOISE = 2.0
+#: An outline point farther than this (eye distances) from the photo's outline is not matched.
+OUTLINE_REACH = 0.25
+RIM_CELL = 0.015  # eye distances: the grid on which a picture's outline is drawn to find the rim on it
+TURN_SIGMA = 0.1  # radians: how far the head may nod between the two photos (prior)
+MESH_POINTS = 468
+#: A side point's noise (a multiple of identity.NOISE) by its confidence: given by a person or
+#: found firmly (A), checked (B), rough (C).
+CONFIDENCE_NOISE = {"given": 1.0, "A": 1.0, "B": 2.0, "C": 4.0}
+X, Y, Z = np.eye(3)
 
 
-FALLBACK_WEIGHT = 0.05  # the head's own albedo against a photo's full weight of 1
-
-
-@dataclass(frozen=True)
-class PhotoPair:
-    """How face-frame points project into the two photos (pixels, origin top-left, v down)."""
-
-    scale: float  # pixel space q -> face p = scale * rotation @ q + translation
-    rotation: np.ndarray
-    translation: np.ndarray
-    a: float  # side v = a * front v + b
-    b: float
-    sign: float  # side u = sign * a * q_z
-
-    def pixel_space(self, points: np.ndarray) -> np.ndarray:
-        """Face-frame points (n, 3) back in pixel space q = (u_front, -v_front, z in front pixels)."""
-        return (np.asarray(points, float) - self.translation) @ self.rotation / self.scale
-
-    def front(self, points: np.ndarray) -> np.ndarray:
-        """(n, 2) pixel (u, v) of face-frame points on the front photo."""
-        q = self.pixel_space(points)
-        return np.stack([q[:, 0], -q[:, 1]], axis=1)
-
-    def side(self, points: np.ndarray) -> np.ndarray:
-        """(n, 2) pixel (u, v) of face-frame points on the side photo."""
-        q = self.pixel_space(points)
-        return np.stack([self.sign * self.a * q[:, 2], -self.a * q[:, 1] + self.b], axis=1)
-
-
-def read_landmarks(path: str | Path) -> dict[str, np.ndarray]:
-    """A landmark file: JSON {"2.1": [u, v], ...} in pixels (optionally under "landmarks")."""
-    return read_point_json(path, 2, what="landmark", key="landmarks")
-
-
-def read_photo(path: str | Path):
-    """A photo as an RGB PIL image (a missing or unreadable file is an error)."""
-    from PIL import Image, UnidentifiedImageError
-
-    path = Path(path)
-    try:
-        with Image.open(path) as im:
-            return im.convert("RGB")
-    except FileNotFoundError:
-        raise FaceFormatError("photo not found", path) from None
-    except (OSError, UnidentifiedImageError, ValueError) as exc:
-        raise FaceFormatError(f"photo cannot be read ({exc})", path) from None
-
-
-def mirror_partners(face: FaceModel) -> dict[str, str]:
-    """Each feature point's left/right counterpart on `face` (the nearest point to its mirror image)."""
-    ids = list(face.feature_points)
-    pos = np.array([face.feature_point(k) for k in ids])
-    size = float(np.ptp(pos, axis=0).max()) if len(pos) else 1.0
-    out = {}
-    for i, k in enumerate(ids):
-        if abs(pos[i, 0]) < 1e-3 * size:
-            continue
-        mirrored = pos[i] * [-1, 1, 1]
-        d = np.linalg.norm(pos - mirrored, axis=1)
-        d[np.sign(pos[:, 0]) == np.sign(pos[i, 0])] = np.inf
-        j = int(np.argmin(d))
-        if d[j] < 0.1 * size:
-            out[k] = ids[j]
-    return out
-
-
-def photo_targets(face: FaceModel, front: Mapping[str, np.ndarray], side: Mapping[str, np.ndarray]
-                  ) -> tuple[dict[str, np.ndarray], PhotoPair, list[str]]:
-    """3D targets in `face`'s frame and units from front (x, y) and side (z, y) landmarks."""
-    shared = [k for k in front if k in side]
-    if len(shared) < 2 or np.ptp([front[k][1] for k in shared]) == 0:
-        raise MissingFeaturePointsError(
-            "the front and side landmarks need at least 2 points in common, at different heights, to be "
-            f"scaled to one another (found {len(shared)} in common)")
-    a, b = np.polyfit([front[k][1] for k in shared], [side[k][1] for k in shared], 1)
-    if a <= 0:
-        raise FaceFormatError("the side photo's landmarks run upside down relative to the front photo's")
-    partners = mirror_partners(face)
-    midline = [front[k][0] for k in front if k in face.feature_points and k not in partners]
-    pairs = [(front[k][0] + front[partners[k]][0]) / 2 for k in front if partners.get(k) in front]
-    x0 = float(np.median(midline + pairs)) if midline + pairs else None
-    ids, rows, skipped = [], [], []
-    for k in dict.fromkeys([*front, *side]):
-        if k not in face.feature_points:
-            skipped.append(k)
-            continue
-        partner = partners.get(k)
-        if k in front:
-            x = front[k][0]
-        elif partner in front and x0 is not None:
-            x = 2 * x0 - front[partner][0]
-        else:
-            skipped.append(k)
-            continue
-        side_uv = side.get(k, side.get(partner))
-        if side_uv is None:
-            skipped.append(k)
-            continue
-        ys = [-front[k][1]] if k in front else []
-        if k in side:
-            ys.append(-(side[k][1] - b) / a)
-        ids.append(k)
-        rows.append((x, float(np.mean(ys)), side_uv[0] / a))
-    if len(ids) < 3:
-        raise MissingFeaturePointsError(f"only {len(ids)} landmarks give 3D points; fitting needs at least 3")
-    q = np.array(rows)
-    goal = np.array([face.feature_point(k) for k in ids])
-    best = None
-    for sign in (1.0, -1.0):  # which way the side photo looks: the one a rotation can match
-        qs = q * [1, 1, sign]
-        s, r, t = similarity(qs, goal)
-        residual = float(np.sum((s * qs @ r.T + t - goal) ** 2))
-        if best is None or residual < best[0]:
-            best = (residual, sign, qs, s, r, t)
-    _, sign, qs, s, r, t = best
-    pair = PhotoPair(s, r, t, float(a), float(b), sign)
-    targets = dict(zip(ids, s * qs @ r.T + t))
-    warnings = [f"landmarks without a 3D position (no partner on the other photo, or not on the face), ignored: "
-                f"{', '.join(skipped)}"] if skipped else []
-    return targets, pair, warnings
-
-
-def cylinder_uv(part: FacePart) -> tuple[np.ndarray, np.ndarray]:
-    """(uv, uv_faces): u around a vertical axis through the part (0.5 in front, seam behind),
-    v up its height; triangles across the seam get shifted copies (u > 1, texture repeats)."""
-    v = part.vertices
-    lo, hi = v.min(axis=0), v.max(axis=0)
-    centre = (lo + hi) / 2
-    theta = np.arctan2(v[:, 0] - centre[0], v[:, 2] - centre[2])
-    uv = np.stack([0.5 + theta / (2 * np.pi), (v[:, 1] - lo[1]) / max(hi[1] - lo[1], 1e-12)], axis=1)
-    uv[:, 1] = 0.01 + 0.98 * uv[:, 1]
-    uv_faces = part.faces.copy()
-    cu = uv[part.faces, 0]
-    seam = np.ptp(cu, axis=1) > 0.5
-    if np.any(seam):
-        corners = np.argwhere(seam[:, None] & (cu < 0.5))
-        originals = part.faces[corners[:, 0], corners[:, 1]]
-        extra, inverse = np.unique(originals, return_inverse=True)
-        uv_faces[corners[:, 0], corners[:, 1]] = len(uv) + inverse
-        uv = np.concatenate([uv, uv[extra] + [1.0, 0.0]])
-    return uv, uv_faces
-
-
-def _rasterise(uv_px: np.ndarray, depth: np.ndarray, width: int, height: int):
-    """Per texel: the triangle covering it (-1 none) and its barycentric coordinates; where
-    triangles overlap in the unwrap, the one farthest from the axis (the outer surface) wins."""
-    tri_of = np.full((height, width), -1, np.int64)
-    bary = np.zeros((height, width, 3))
-    best = np.full((height, width), -np.inf)
-    for t, (p0, p1, p2) in enumerate(uv_px):
-        xmin, ymin = np.floor(np.minimum(np.minimum(p0, p1), p2)).astype(int)
-        xmax, ymax = np.ceil(np.maximum(np.maximum(p0, p1), p2)).astype(int)
-        ymin, ymax = max(ymin, 0), min(ymax, height - 1)
-        if ymax < ymin or xmax < xmin:
-            continue
-        xs, ys = np.meshgrid(np.arange(xmin, xmax + 1) + 0.5, np.arange(ymin, ymax + 1) + 0.5)
-        d = (p1[1] - p2[1]) * (p0[0] - p2[0]) + (p2[0] - p1[0]) * (p0[1] - p2[1])
-        if abs(d) < 1e-12:
-            continue
-        l0 = ((p1[1] - p2[1]) * (xs - p2[0]) + (p2[0] - p1[0]) * (ys - p2[1])) / d
-        l1 = ((p2[1] - p0[1]) * (xs - p2[0]) + (p0[0] - p2[0]) * (ys - p2[1])) / d
-        l2 = 1 - l0 - l1
-        inside = (l0 >= -1e-6) & (l1 >= -1e-6) & (l2 >= -1e-6)
-        if not inside.any():
-            continue
-        r = l0 * depth[t, 0] + l1 * depth[t, 1] + l2 * depth[t, 2]
-        rows = (ys - 0.5).astype(int)
-        cols = (xs - 0.5).astype(int) % width  # seam copies run past u = 1: the texture repeats
-        take = inside & (r > best[rows, cols])
-        rr, cc = rows[take], cols[take]
-        best[rr, cc] = r[take]
-        tri_of[rr, cc] = t
-        bary[rr, cc] = np.stack([l0[take], l1[take], l2[take]], axis=1)
-    return tri_of, bary
-
-
-def _sample(image: np.ndarray, uv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Bilinear colours of `image` at pixel positions (n, 2) and whether each fell inside."""
-    from scipy.ndimage import map_coordinates
-
-    h, w = image.shape[:2]
-    u, v = uv[:, 0] - 0.5, uv[:, 1] - 0.5
-    inside = (u >= 0) & (u <= w - 1) & (v >= 0) & (v <= h - 1)
-    colours = np.stack([map_coordinates(image[:, :, c], [v, u], order=1, mode="nearest") for c in range(3)], axis=1)
-    return colours, inside
-
-
-def feathered(mask: np.ndarray | None, feather: float) -> np.ndarray | None:
-    """A mask's weight: 0 outside, rising to 1 over `feather` pixels inside (no hard edge to show)."""
-    if mask is None:
+@cache
+def mesh_on_head() -> tuple[SurfacePoints, np.ndarray, int, int] | None:
+    """(the face mesh's landmarks as points of the built-in head's skin, their spread (eye
+    distances), the skin's vertex and triangle count) from fit/data/mediapipe_on_ict.npz."""
+    path = resources.files(__package__).joinpath("data/mediapipe_on_ict.npz")
+    if not path.is_file():
         return None
-    from scipy.ndimage import distance_transform_edt
-
-    return np.clip(distance_transform_edt(mask) / max(feather, 1e-9), 0.0, 1.0)
-
-
-def hull_mask(points: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
-    """(h, w) bool: the convex hull of pixel points (n, 2), e.g. the face mesh's 468."""
-    from skimage.draw import polygon
-    from scipy.spatial import ConvexHull
-
-    hull = np.asarray(points, float)[ConvexHull(points).vertices]
-    mask = np.zeros(shape, bool)
-    rr, cc = polygon(hull[:, 1], hull[:, 0], shape)
-    mask[rr, cc] = True
-    return mask
-
-
-def photo_texture(face: FaceModel, pair: PhotoPair, front_image, side_image, *, size: tuple[int, int] = (1024, 512),
-                  front_mask: np.ndarray | None = None, side_mask: np.ndarray | None = None) -> FaceModel:
-    """`face` with each skin part (the mouth cavity aside) textured from the two photos (the side one may be None)."""
-    front = np.asarray(front_image.convert("RGB"), float)
-    # Only face pixels: each photo's samples are weighted by its mask (the face mesh's hull on the
-    # front, the silhouette on the side), feathered over 3 % of the photo's size.
-    front_weight = feathered(front_mask, 0.03 * max(front.shape[:2]))
-    side = None if side_image is None else np.asarray(side_image.convert("RGB"), float)
-    side_weight = None if side is None else feathered(side_mask, 0.03 * max(side.shape[:2]))
-    width, height = size
-    parts = dict(face.parts)
-    for name, part in face.parts.items():
-        if part.role != "skin" or "mouth_cavity" in part.regions or len(part.faces) == 0:
-            continue
-        from PIL import Image
-        from scipy.ndimage import distance_transform_edt
-
-        uv, uv_faces = cylinder_uv(part)
-        uv_px = np.stack([uv[uv_faces, 0] * width, (1 - uv[uv_faces, 1]) * height], axis=2)
-        centre = (part.vertices.min(axis=0) + part.vertices.max(axis=0)) / 2
-        radius = np.hypot(part.vertices[:, 0] - centre[0], part.vertices[:, 2] - centre[2])
-        tri_of, bary = _rasterise(uv_px, radius[part.faces], width, height)
-        hit = tri_of >= 0
-        if not hit.any():
-            continue
-        corners = part.faces[tri_of[hit]]
-        b = bary[hit][:, :, None]
-        points = (part.vertices[corners] * b).sum(axis=1)
-        normals = (part.vertex_normals()[corners] * b).sum(axis=1)
-        normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-300)
-        front_rgb, front_ok = _sample(front, pair.front(points))
-        if side is None:  # a front photo only: what it does not see keeps the part's own colour
-            side_rgb, side_ok = np.zeros_like(front_rgb), np.zeros(len(points), bool)
-        else:
-            side_rgb, side_ok = _sample(side, pair.side(points))
-        if front_weight is not None:
-            front_ok = front_ok * _sample(front_weight[:, :, None].repeat(3, axis=2), pair.front(points))[0][:, 0]
-        if side is not None and side_weight is not None:
-            side_ok = side_ok * _sample(side_weight[:, :, None].repeat(3, axis=2), pair.side(points))[0][:, 0]
-        w_front = np.clip(normals[:, 2], 0, None) ** 2 * front_ok
-        w_side = (1 - np.clip(normals[:, 2], 0, None) ** 2) * side_ok
-        # Where no photo sees the head: the part's own albedo (its texture, or its colour), brought
-        # to the photos' colour by one gain a channel measured where the photos do see it; it
-        # enters the blend with a small constant weight, so photo and albedo meet without an edge.
-        fallback = np.tile(np.asarray(part.color[:3], float) * 255, (len(points), 1))
-        if part.texture is not None and part.uv is not None:
-            old_uv_faces = part.uv_faces if part.uv_faces is not None else part.faces
-            old_uv = (np.asarray(part.uv, float)[old_uv_faces[tri_of[hit]]] * b).sum(axis=1)
-            albedo = np.asarray(part.texture.convert("RGB"), float)
-            th, tw = albedo.shape[:2]
-            fallback, _ = _sample(albedo, np.stack([old_uv[:, 0] * tw, (1 - old_uv[:, 1]) * th], axis=1))
-        total = w_front + w_side
-        seen = total > 0.5
-        if seen.sum() > 10:
-            photo = (w_front[seen, None] * front_rgb[seen] + w_side[seen, None] * side_rgb[seen]) / total[seen, None]
-            fallback = fallback * (photo.mean(axis=0) / np.maximum(fallback[seen].mean(axis=0), 1e-6))
-        w_albedo = FALLBACK_WEIGHT
-        blend = (w_front[:, None] * front_rgb + w_side[:, None] * side_rgb + w_albedo * fallback) / \
-            (total + w_albedo)[:, None]
-        atlas = np.zeros((height, width, 3))
-        atlas[hit] = blend
-        # texels no triangle covers take their nearest covered neighbour, so filtering at
-        # triangle borders never reaches black
-        _, (ri, ci) = distance_transform_edt(~hit, return_indices=True)
-        atlas = atlas[ri, ci]
-        texture = Image.fromarray(np.clip(np.round(atlas), 0, 255).astype(np.uint8), "RGB")
-        parts[name] = replace(part, uv=uv, uv_faces=uv_faces, texture=texture, regions=dict(part.regions))
-    return replace(face, parts=parts, warnings=list(face.warnings))
+    with path.open("rb") as fh, np.load(fh) as d:
+        return (SurfacePoints("skin", d["triangle"].astype(np.int64), d["bary"].astype(float)),
+                d["spread"].astype(float), int(d["skin_vertices"]), int(d["skin_faces"]))
 
 
 @dataclass
@@ -314,79 +76,393 @@ class PhotoFit:
     face: FaceModel
     pair: PhotoPair
     fit: object  # fit.Fit
-    measured: dict[str, str]  # point -> "front", "side" or "front+side"
+    measured: dict[str, str]  # point -> "front", "front+side", "front+outline", "side", ...
     from_prior: list[str]  # points of the face no photo measured: where the identity put them
     warnings: list[str]
+    used: dict[str, int] = field(default_factory=dict)  # how many mesh landmarks and outline points were measured
+    #: the fitted head's profile points on the side photo
+    side_points: dict[str, np.ndarray] = field(default_factory=dict)
 
 
-def photo_observations(front: Mapping[str, np.ndarray], side: Mapping[str, np.ndarray] | None = None,
-                       *, facing: float | None = None) -> tuple[dict, dict, tuple[float, float, float], list[str]]:
-    """(targets, measured, (a, b, sign), warnings) in front-pixel space q = (u, -v, depth) from
-    front (x, y) and side (z, y) landmarks; a coordinate no photo measures is left to the fit.
+def _points_of(points) -> tuple[dict[str, np.ndarray], dict[str, str], np.ndarray | None, float | None]:
+    """(points, confidence, mesh, facing) of a PhotoPoints or a plain {id: (u, v)} (all given)."""
+    if points is None:
+        return {}, {}, None, None
+    if hasattr(points, "points"):
+        return ({k: np.asarray(v, float) for k, v in points.points.items()}, dict(points.confidence),
+                points.mesh, points.facing)
+    return {k: np.asarray(v, float) for k, v in points.items()}, {}, None, None
 
-    The side photo is brought to the front's scale by its points marked on both (side v = a front
-    v + b); its u, over a, is the depth, with `sign` +1 when the face looks towards +u on it
-    (given as `facing`, or, unknown, the way that makes the nose stand forward of the eyes).
-    """
-    side = dict(side or {})
+
+def _facing_from_points(side: Mapping[str, np.ndarray]) -> float:
+    """+1 when the nose stands towards +u of the eyes, ears and the back of the skull on a side photo."""
+    behind = [side[k][0] for k in ("3.5", "3.6", "3.7", "3.8", "10.1", "10.2", "10.9", "10.10", "11.4", "11.6")
+              if k in side]
+    if "9.3" in side and behind:
+        return 1.0 if side["9.3"][0] > np.mean(behind) else -1.0
+    return 1.0
+
+
+class _Measured:
+    """What the photos measure of a face: the points (rest positions, modes, noise) and, for a
+    solution (w, s, R, t) in pixel space, the rows a round of the fit solves."""
+
+    def __init__(self, face, front, side, side_confidence, modes, front_mesh, front_camera, side_camera,
+                 sign, head_outline, side_silhouette, front_silhouette):
+        from .identity import NOISE
+
+        self.face, self.front, self.side, self.modes = face, front, side, modes
+        self.front_camera, self.side_camera, self.sign = front_camera, side_camera, sign
+        self.skin = face.parts.get("skin")
+        self.skin_modes = modes.get("skin")
+        self.k = next(iter(modes.values())).shape[0] if modes else 0
+        self.es = eye_separation(face)
+        table = mesh_on_head()
+        skin = self.skin
+        on_head = skin is not None and table is not None and (len(skin.vertices), len(skin.faces)) == table[2:]
+        self.on_head = on_head and (not modes or "skin" in modes)
+        self.ids = list(dict.fromkeys([*front, *side]))
+        self.fit_ids = [k for k in self.ids if not modes or face.feature_points[k].part in modes]
+        self.index = {k: i for i, k in enumerate(self.fit_ids)}
+        self.side_noise = {k: CONFIDENCE_NOISE.get(side_confidence.get(k, "given"), 2.0) for k in side}
+        self.side_confidence = side_confidence
+        fps = [face.feature_points[k] for k in self.fit_ids]
+        rest = [np.array([fp.position for fp in fps]).reshape(-1, 3)]
+        basis = [np.array([modes[fp.part][:, fp.vertex].T if modes else np.zeros((3, 0)) for fp in fps]
+                          ).reshape(len(fps), 3, self.k)]
+        noise = [np.array([self.side_noise[k] if (k in side and k not in front) else 1.0 for k in self.fit_ids])]
+        self.mesh = None
+        if front_mesh is not None and self.on_head:
+            from .landmarks import mesh_table
+
+            points, spread = table[0], table[1]
+            named = {i for row in mesh_table() for i in row.landmarks}
+            rows = np.array([i for i in range(MESH_POINTS) if points.triangle[i] >= 0 and i not in named
+                             and np.isfinite(spread[i])], np.int64)
+            picked = SurfacePoints("skin", points.triangle[rows], points.bary[rows])
+            rest.append(picked.positions(skin.vertices, skin.faces))
+            basis.append(picked.modes(self.skin_modes, skin.faces) if modes else np.zeros((len(rows), 3, 0)))
+            noise.append(MESH_NOISE * np.sqrt(1.0 + (spread[rows] / NOISE) ** 2))
+            self.mesh = np.asarray(front_mesh, float)[rows]
+        self.rest, self.basis, self.noise = np.concatenate(rest), np.concatenate(basis), np.concatenate(noise)
+        self.n_fp, self.n_fixed = len(self.fit_ids), len(self.rest)
+        self.n_mesh = 0 if self.mesh is None else len(self.mesh)
+        self.side_outline = self.front_outline = None
+        if side_silhouette is not None and side and self.on_head:
+            self.side_outline, self.side_silhouette = Outline(side_silhouette), np.asarray(side_silhouette, bool)
+            self.side_allowed = profile_region(face, head_outline)
+        if front_silhouette is not None and head_outline and self.on_head:
+            self.front_outline = Outline(front_silhouette)
+            self.front_allowed = ~near_cut(skin, self.es)
+        self.centre_rest = (skin or next(iter(face.parts.values()))).vertices.mean(axis=0)
+        self.centre_modes = (self.skin_modes.mean(axis=1).T.astype(float) if skin is not None and modes
+                             else np.zeros((3, self.k)))
+        self.side_ids = [k for k in side if k in self.index]
+        self.side_px = np.array([side[k] for k in self.side_ids]).reshape(-1, 2)
+
+    # -- the head under a solution, in pixel space
+    def vertex_modes(self, rows: np.ndarray) -> np.ndarray:
+        if not self.modes:
+            return np.zeros((len(rows), 3, 0))
+        return self.skin_modes[:, rows].transpose(1, 2, 0).astype(float)
+
+    def skin_at(self, state) -> np.ndarray:
+        w, s, rot, t = state
+        return s * (self.skin.vertices + (np.tensordot(w, self.skin_modes, axes=1) if self.modes else 0.0)) @ rot.T + t
+
+    def centre_at(self, state) -> np.ndarray:
+        w, s, rot, t = state
+        return s * (self.centre_rest + self.centre_modes @ w) @ rot.T + t
+
+    def side_pixels(self, q, view, centre) -> np.ndarray:
+        return self.side_camera.perspective(view.pixels(q), -self.sign * view.a * (q[:, 0] - centre[0]))
+
+    def side_rim(self, sq, view, centre, s) -> np.ndarray:
+        """The skin's vertices on the side photo's outline (orthographic until the view is known)."""
+        away = np.tile(-self.sign * X, (len(sq), 1))
+        if view is None:
+            return rim_outline(self.skin, sq, away, sq[:, [2, 1]], self.side_allowed, RIM_CELL * self.es * s)
+        to_camera = away
+        if self.side_camera.focal is not None:
+            m0 = view.back(np.asarray(self.side_camera.centre, float)[None])[0]
+            eye = np.array([centre[0] - self.sign * self.side_camera.focal / view.a, -m0[1], self.sign * m0[0]])
+            to_camera = eye - sq
+        return rim_outline(self.skin, sq, to_camera, self.side_pixels(sq, view, centre), self.side_allowed,
+                           RIM_CELL * self.es * s * view.a)
+
+    def front_rim(self, sq, centre, s) -> np.ndarray:
+        """The skin's vertices on the front photo's outline."""
+        pixels = self.front_camera.perspective(np.stack([sq[:, 0], -sq[:, 1]], axis=1), sq[:, 2] - centre[2])
+        to_camera = np.tile(Z, (len(sq), 1))
+        if self.front_camera.focal is not None:
+            cu, cv = self.front_camera.centre
+            to_camera = np.array([cu, -cv, centre[2] + self.front_camera.focal]) - sq
+        return rim_outline(self.skin, sq, to_camera, pixels, self.front_allowed, RIM_CELL * self.es * s)
+
+    # -- rows
+    def front_rows(self, q, depth, contour_rows, s) -> tuple[list, list, list]:
+        """The front photo's feature points and mesh (x and y) and its outline (along the normal)."""
+        point, direction, value = [], [], []
+        for k, uv in self.front.items():
+            if k in self.index:
+                u, v = self.front_camera.orthographic(uv, depth[self.index[k]])[0]
+                point += [self.index[k]] * 2
+                direction += [X, Y]
+                value += [u, -v]
+        if self.n_mesh:
+            flat = self.front_camera.orthographic(self.mesh, depth[self.n_fp:self.n_fp + self.n_mesh])
+            rows = np.arange(self.n_fp, self.n_fp + self.n_mesh)
+            point += list(rows) * 2
+            direction += [X] * self.n_mesh + [Y] * self.n_mesh
+            value += list(flat[:, 0]) + list(-flat[:, 1])
+        if len(contour_rows):
+            seen = self.front_camera.perspective(np.stack([q[contour_rows, 0], -q[contour_rows, 1]], axis=1),
+                                                 depth[contour_rows])
+            distance, normal, inside = self.front_outline.at(seen)
+            ok = inside & (np.abs(distance) < OUTLINE_REACH * self.es * s)
+            goal = self.front_camera.orthographic(seen - distance[:, None] * normal, depth[contour_rows])
+            for j in np.flatnonzero(ok):
+                point.append(contour_rows[j])
+                direction.append(np.array([normal[j, 0], -normal[j, 1], 0.0]))
+                value.append(float(normal[j] @ goal[j]))
+        return point, direction, value
+
+    def side_start(self, state, sq, centre):
+        """A first place of the side photo, for the head fitted to the front: its outline's best
+        match from the nose tip, or the side points' similarity."""
+        from .sideview import SideView, refine, register
+
+        w, s, rot, t = state
+        q = s * (self.rest + self.basis @ w) @ rot.T + t
+        fp_rows = np.array([self.index[k] for k in self.side_ids], np.int64)
+        probe = SideView(1.0, 0.0, np.zeros(2), self.sign)
+        if self.side_outline is not None and "9.3" in self.index and "9.3" in self.side:
+            rim = self.side_rim(sq, None, centre, s)
+            top_row = float(np.flatnonzero(self.side_silhouette.any(axis=1))[0])
+            return register(probe.profile(sq[rim]), -self.sign * (sq[rim, 0] - centre[0]),
+                            probe.profile(q[[self.index["9.3"]]])[0], self.side["9.3"], -float(np.max(sq[:, 1])),
+                            top_row, self.sign, self.side_outline, self.side_camera, 0.5 * self.es * s)
+        weight = np.array([1.0 / self.side_noise[k] ** 2 for k in self.side_ids])
+        view, _ = refine(probe, np.zeros((0, 2)), np.zeros(0), None, self.side_camera, 1.0,
+                         named_m=probe.profile(q[fp_rows]), named_across=-self.sign * (q[fp_rows, 0] - centre[0]),
+                         named_px=self.side_px, named_weight=weight, rounds=3)
+        return view
+
+    def side_rows(self, q, across, curve, curve_rows, view, s):
+        """The side photo's rows (sideview pixels): its feature points (u and v), then the outline;
+        and the outline's matches, vertex -> (normal, matched pixel)."""
+        from .identity import SideRows
+
+        fp_rows = np.array([self.index[k] for k in self.side_ids], np.int64)
+        point, normal_rows, value = [], [], []
+        flat = self.side_camera.orthographic(self.side_px, view.a * across[fp_rows])
+        for j, i in enumerate(fp_rows):
+            point += [i, i]
+            normal_rows += [(1.0, 0.0), (0.0, 1.0)]
+            value += [flat[j, 0], flat[j, 1]]
+        matched = {}
+        if len(curve):
+            seen = self.side_camera.perspective(view.pixels(q[curve_rows]), view.a * across[curve_rows])
+            distance, normal, inside = self.side_outline.at(seen)
+            ok = inside & (np.abs(distance) < OUTLINE_REACH * self.es * s * view.a)
+            goal = self.side_camera.orthographic(seen - distance[:, None] * normal, view.a * across[curve_rows])
+            for j in np.flatnonzero(ok):
+                point.append(curve_rows[j])
+                normal_rows.append(normal[j])
+                value.append(float(normal[j] @ goal[j]))
+                matched[int(curve[j])] = (normal[j], goal[j])
+        rows = SideRows(np.array(point, np.int64), np.array(normal_rows, float).reshape(-1, 2), np.array(value), view,
+                        TURN_SIGMA)
+        return rows, matched
+
+    # -- the fit
+    def solve(self, sigma0: float):
+        """(w, s, R, t, rho, side view, profile rim) after the rounds."""
+        from .identity import solve_rows
+
+        state = view = None
+        curve = contour = np.zeros(0, np.int64)
+        rho = None
+        for round_ in range(ROUNDS + 1):
+            centre = np.zeros(3)
+            if state is not None:
+                centre, sq, s = self.centre_at(state), self.skin_at(state), state[1]
+                if self.front_outline is not None:
+                    contour = self.front_rim(sq, centre, s)
+                if self.side:
+                    view = view or self.side_start(state, sq, centre)
+                    if self.side_outline is not None:
+                        curve = self.side_rim(sq, view, centre, s)
+            extra = np.concatenate([curve, contour])
+            rest = np.concatenate([self.rest, self.skin.vertices[extra]]) if len(extra) else self.rest
+            basis = np.concatenate([self.basis, self.vertex_modes(extra)]) if len(extra) else self.basis
+            noise = np.concatenate([self.noise, np.full(len(extra), OUTLINE_NOISE)])
+            curve_rows = self.n_fixed + np.arange(len(curve))
+            q = np.zeros_like(rest) if state is None else state[1] * (rest + basis @ state[0]) @ state[2].T + state[3]
+            s = 1.0 if state is None else state[1]
+            point, direction, value = self.front_rows(q, q[:, 2] - centre[2], self.n_fixed + len(curve)
+                                                      + np.arange(len(contour)), s)
+            side_rows = None
+            if view is not None:
+                side_rows, self.matched = self.side_rows(q, -self.sign * (q[:, 0] - centre[0]), curve, curve_rows,
+                                                         view, s)
+            solution = solve_rows(rest, basis, np.array(point), np.array(direction), np.array(value), sigma0,
+                                  noise_scale=noise, start=state, side=side_rows)
+            w, s, rot, t, rho = solution[:5]
+            view = solution[5] if side_rows is not None else view
+            settled = state is not None and round_ >= 2 and np.abs(w - state[0]).max(initial=0.0) < 1e-3 \
+                and abs(s / state[1] - 1) < 1e-4
+            state = (w, s, rot, t)
+            if settled or (not self.side and self.front_outline is None and self.front_camera.focal is None
+                           and round_ >= 1):
+                break
+        self.used = {"mesh": self.n_mesh, "side outline": len(getattr(self, "matched", {})),
+                     "front outline": len(contour)}
+        return state, rho, view, curve
+
+    def settle_view(self, view, state, targets, measured):
+        """The side view that best shows the targets' heights (from the front) where the side
+        photo marks them: with m = (sign z, -y) and z free (the side photo's u gives it), its v is
+        tan(theta) u + (a / cos(theta)) (-y) + c, linear in the three."""
+        from .sideview import SideView
+
+        centre = self.centre_at(state)
+        both = [k for k in self.side if k in targets and measured[k][1] and "front" in self.front_of(k)]
+        if len(both) < 3:
+            return view
+        goal = np.array([targets[k] for k in both])
+        flat = self.side_camera.orthographic(np.array([self.side[k] for k in both]),
+                                             -self.sign * view.a * (goal[:, 0] - centre[0]))
+        design = np.stack([flat[:, 0], -goal[:, 1], np.ones(len(both))], axis=1)
+        (slope, stretch, c), *_ = np.linalg.lstsq(design, flat[:, 1], rcond=None)
+        theta = float(np.arctan(slope))
+        if not stretch > 0:
+            return view
+        return SideView(float(stretch * np.cos(theta)), theta,
+                        np.array([view.offset[0], c + slope * view.offset[0]]), view.sign)
+
+    def front_of(self, k: str) -> str:
+        return "front" if k in self.front else ""
+
+    def dffd_targets(self, state, view, curve) -> tuple[dict, dict, dict]:
+        """(targets, measured, where each came from) for DFFD, in pixel space (module docstring)."""
+        from scipy.spatial import cKDTree
+
+        w, s, rot, t = state
+        q = s * (self.rest + self.basis @ w) @ rot.T + t
+        centre = self.centre_at(state)
+        rim = cKDTree(self.skin_at(state)[curve]) if len(curve) else None
+        targets, measured, where = {}, {}, {}
+        for k in self.ids:
+            goal, mask = np.zeros(3), np.zeros(3, bool)
+            i = self.index.get(k)
+            at = q[i] if i is not None else centre  # where the perspective depths are taken
+            for _ in range(3):  # the photos' own measurements, once known, give the depths
+                if k in self.front:
+                    u, v = self.front_camera.orthographic(self.front[k], at[2] - centre[2])[0]
+                    goal[:2], mask[:2] = (u, -v), True
+                given = self.side_confidence.get(k, "given") == "given"
+                if k in self.side and view is not None and (given or self.side_outline is None):
+                    across = -self.sign * view.a * (at[0] - centre[0])
+                    m = view.back(self.side_camera.orthographic(self.side[k], across))[0]
+                    goal[2], mask[2] = self.sign * m[0], True
+                    if k not in self.front:
+                        goal[1], mask[1] = -m[1], True
+                at = np.where(mask, goal, at)
+            source = ["front"] if k in self.front else []
+            if mask[2]:
+                source.append("side")
+            if not mask[2] and i is not None and rim is not None and rim.query(q[i])[0] < 0.05 * self.es * s:
+                seen = self.side_pixels(q[[i]], view, centre)
+                distance, normal, inside = self.side_outline.at(seen)
+                if inside[0] and abs(normal[0, 0]) > 0.7 and abs(distance[0]) < OUTLINE_REACH * self.es * s * view.a:
+                    across = view.a * np.array([-self.sign * (q[i, 0] - centre[0])])
+                    m = view.back(self.side_camera.orthographic(seen - distance[:, None] * normal, across))[0]
+                    goal[2], mask[2] = self.sign * m[0], True
+                    source.append("outline")
+            if mask.any():
+                targets[k], measured[k], where[k] = goal, mask, "+".join(source)
+        return targets, measured, where
+
+
+def fit_photos(face: FaceModel, front, side=None, *, modes: Mapping[str, np.ndarray] | None = None,
+               facing: float | None = None, name: str | None = None, front_mesh: np.ndarray | None = None,
+               side_silhouette: np.ndarray | None = None, front_silhouette: np.ndarray | None = None,
+               front_camera: Camera | None = None, side_camera: Camera | None = None,
+               head_outline: bool = False, dffd: bool = True) -> PhotoFit:
+    """`face` fitted to landmarks (pixels) on a front photo and, if given, a side photo.
+
+    `front` and `side` are `landmarks.PhotoPoints` (their confidence, mesh and facing used) or
+    plain {"2.1": (u, v), ...} (taken as given by a person). With the built-in head, also
+    `front_mesh` (468, 2), the face mesh's landmarks (default: the front PhotoPoints' own), and
+    `side_silhouette`, the side photo's silhouette: the face's profile on it; with
+    `head_outline` (the photos show the whole head's outline: short or no hair, a plain
+    background) all of the side outline and `front_silhouette`'s too. Cameras default to
+    orthographic ones; `photo_camera(image)` gives a photo's. `dffd=False` stops after the
+    identity (a quick preview)."""
+    from .fit import Fit, fit_person
+    from .identity import NOISE, IdentityFit
+    from .targets import parse_targets
+
+    front, _, mesh_given, _ = _points_of(front)
+    side, side_confidence, _, side_facing = _points_of(side)
+    facing = side_facing if facing is None else facing
+    modes = dict(modes or {})
     warnings: list[str] = []
-    a, b, sign = 1.0, 0.0, 1.0
-    if side:
-        shared = [k for k in front if k in side]
-        if len(shared) < 2 or np.ptp([front[k][1] for k in shared]) == 0:
-            raise MissingFeaturePointsError(
-                "the front and side landmarks need at least 2 points in common, at different heights, to be "
-                f"scaled to one another (found {len(shared)} in common)")
-        a, b = np.polyfit([front[k][1] for k in shared], [side[k][1] for k in shared], 1)
-        if a <= 0:
-            raise FaceFormatError("the side photo's landmarks run upside down relative to the front photo's")
-        if facing is not None:
-            sign = 1.0 if facing > 0 else -1.0
-        else:  # the nose stands forward of the eyes, the ears and the top and back of the skull
-            behind = [side[k][0] for k in ("3.5", "3.6", "3.7", "3.8", "10.1", "10.2", "11.4", "11.6") if k in side]
-            if "9.3" in side and behind:
-                sign = 1.0 if side["9.3"][0] > np.mean(behind) else -1.0
-    targets, measured = {}, {}
-    for k in dict.fromkeys([*front, *side]):
-        x = y = z = 0.0
-        mask = [False, False, False]
-        if k in front:
-            x, y = front[k][0], -front[k][1]
-            mask[0] = mask[1] = True
-        if k in side:
-            z = sign * side[k][0] / a
-            mask[2] = True
-            if k not in front:
-                y, mask[1] = -(side[k][1] - b) / a, True
-        targets[k] = np.array([x, y, z], float)
-        measured[k] = np.array(mask)
-    return targets, measured, (float(a), float(b), sign), warnings
-
-
-def fit_photos(face: FaceModel, front: Mapping[str, np.ndarray], side: Mapping[str, np.ndarray] | None = None, *,
-               modes: Mapping[str, np.ndarray] | None = None, facing: float | None = None,
-               name: str | None = None) -> PhotoFit:
-    """`face` fitted to landmarks on a front photo and, if given, a side photo (pixels)."""
-    from .fit import fit_person
-
-    targets, measured, (a, b, sign), warnings = photo_observations(front, side, facing=facing)
-    known = {k: v for k, v in targets.items() if k in face.feature_points}
-    unknown = sorted(set(targets) - set(known))
+    unknown = sorted((set(front) | set(side)) - set(face.feature_points))
     if unknown:
         warnings.append(f"landmarks for feature points the face does not define, ignored: {', '.join(unknown)}")
-    fit = fit_person(face, known, modes=modes, measured={k: measured[k] for k in known}, name=name)
-    # Back from pixel space to the face's own units and pose: q = s R p + t.
-    s, rot, t = fit.scale, fit.rotation, fit.translation
+    front = {k: v for k, v in front.items() if k in face.feature_points}
+    side = {k: v for k, v in side.items() if k in face.feature_points}
+    if not head_outline:  # the top of a side photo's outline is hair, not the skull
+        side = {k: v for k, v in side.items()
+                if not (k.startswith("11.") and side_confidence.get(k, "given") != "given")}
+    if side and side_silhouette is None and len(side) < 2:
+        raise MissingFeaturePointsError("a side photo's landmarks need at least 2 points to be scaled to the front "
+                                        f"photo's (found {len(side)}), or its silhouette")
+    if len(set(front) | set(side)) < 3:
+        raise MissingFeaturePointsError("fitting needs at least 3 landmarks on feature points the face defines, "
+                                        f"found {len(set(front) | set(side))}")
+    if facing is None and side:
+        facing = _facing_from_points(side)
+    sign = 1.0 if (facing is None or facing > 0) else -1.0
+    front_camera, side_camera = front_camera or Camera(None, (0.0, 0.0)), side_camera or Camera(None, (0.0, 0.0))
+    problem = _Measured(face, front, side, side_confidence, modes, mesh_given if front_mesh is None else front_mesh,
+                        front_camera, side_camera, sign, head_outline, side_silhouette, front_silhouette)
+    state, rho, view, curve = problem.solve(NOISE * eye_separation(face))
+    targets, measured, where = problem.dffd_targets(state, view, curve)
+    for _ in range(3 if view is not None and problem.side_outline is None else 0):
+        view = problem.settle_view(view, state, targets, measured)
+        targets, measured, where = problem.dffd_targets(state, view, curve)
 
-    def home(q):
-        return (np.asarray(q, float) - t) @ rot / s
+    w, s, rot, t = state
+    shaped = face.deformed({k: p.vertices + np.tensordot(w, modes[k], axes=1) for k, p in face.parts.items()
+                            if k in modes}, name=face.name) if modes else face
+    predicted = s * np.array([shaped.feature_point(k) for k in problem.fit_ids]).reshape(-1, 3) @ rot.T + t
+    identity = IdentityFit(w, shaped, s, rot, t, list(problem.fit_ids), predicted, rho[:problem.n_fp])
+    if dffd:
+        fit = fit_person(face, targets, measured=measured, name=name, identity=identity)
+    else:
+        parse_targets(face, targets, measured)  # the checks fit_person makes
+        aligned = shaped.deformed({k: identity.align(p.vertices) for k, p in shaped.parts.items()},
+                                  {k: identity.align(fp.position) for k, fp in shaped.feature_points.items()
+                                   if fp.part is None}, name=name or f"{face.name}-fitted")
+        fit = Fit(aligned, identity, s, rot, t, targets=dict(zip(problem.fit_ids, predicted)))
+
+    def home(p):  # pixel space -> the face's own units and pose: q = s R p + t
+        return (np.asarray(p, float) - t) @ rot / s
 
     fitted = fit.face
-    vertices = {k: home(p.vertices) for k, p in fitted.parts.items()}
-    positions = {k: home(fp.position) for k, fp in fitted.feature_points.items() if fp.part is None}
-    placed = fitted.deformed(vertices, positions, name=fitted.name)
+    placed = fitted.deformed({k: home(p.vertices) for k, p in fitted.parts.items()},
+                             {k: home(fp.position) for k, fp in fitted.feature_points.items() if fp.part is None},
+                             name=name or f"{face.name}-fitted")
     placed.warnings = list(fitted.warnings)
-    pair = PhotoPair(1.0 / s, rot.T, -rot.T @ t / s, a, b, sign)
-    where = {k: "+".join(n for n, m in (("front", k in front), ("side", k in (side or {}))) if m) for k in known}
-    prior = sorted(k for k in face.feature_points if k not in known)
-    return PhotoFit(placed, pair, fit, where, prior, warnings + fit.warnings)
+    centre = problem.centre_at(state)
+    pair = PhotoPair(1.0 / s, rot.T, -rot.T @ t / s, front_camera, side_camera if view is not None else None,
+                     view, float(centre[2]), float(centre[0]))
+    prior = sorted(k for k in face.feature_points if k not in where)
+    on_side = {}
+    if view is not None:
+        profile_ids = [k for k, src in where.items() if "side" in src or "outline" in src]
+        on_side = dict(zip(profile_ids, pair.side(np.array([placed.feature_point(k) for k in profile_ids]))))
+    return PhotoFit(placed, pair, fit, where, prior, warnings + fit.warnings, problem.used, on_side)

@@ -11,7 +11,7 @@ a the side photo's scale against the front's, theta the head's nod between the t
 turn about the side camera's axis), offset where the head stands. Feature points marked on the
 side photo can be mislabelled (a profile's bumps and hollows are easily taken one for another),
 so the place is found from the whole outline: the head's profile curve (the middle of the
-head, `photos.outline_candidates`) matched to the photo's silhouette by iterative closest
+head, `outline.rim_outline`) matched to the photo's silhouette by iterative closest
 points, started from the nose tip (the most forward point, which is found reliably) at several
 scales, keeping the best.
 """

@@ -1,0 +1,136 @@
+"""A photo's camera, and how a fitted head projects into a front and a side photo.
+
+Photos are perspective pictures: a point nearer the camera looks larger (a nose at 70 cm, 12 cm
+nearer than the ears, by 17 %). Each photo has a pinhole `Camera` (focal length in pixels,
+principal point at the picture's centre). A measured pixel is taken back to where an
+orthographic camera would have seen it, by the depth the fit gives the point,
+
+    u_orthographic = c + (u - c) (1 - depth / focal)
+
+(depth towards the camera from the plane through the head's centre, in pixels at that plane);
+the fit (photos.py) works in the front photo's orthographic pixels, "pixel space"
+q = (u, -v, depth towards the front camera). A focal length comes from the photo's EXIF (35 mm
+equivalent), or is given, or defaults to DEFAULT_FOCAL times the picture's diagonal.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+#: A photo's focal length when neither its EXIF nor the caller gives one, times its diagonal in
+#: pixels: 2.0 is an 87 mm lens on 35 mm film, a portrait lens (a phone's main camera is 0.6,
+#: its portrait mode about 1.2-1.8).
+DEFAULT_FOCAL = 2.0
+FILM_DIAGONAL_MM = 43.27  # 35 mm film's diagonal: a 35-mm-equivalent focal length over it is focal / diagonal
+
+
+@dataclass(frozen=True)
+class Camera:
+    """A photo's pinhole camera, in its pixels: focal length (None: orthographic) and principal point."""
+
+    focal: float | None
+    centre: tuple[float, float]
+
+    def orthographic(self, uv: np.ndarray, depth: np.ndarray) -> np.ndarray:
+        """Pixels (n, 2) of points at `depth` (n,) towards the camera from the reference plane,
+        where an orthographic camera with the reference plane's scale would see them."""
+        uv = np.asarray(uv, float).reshape(-1, 2)
+        if self.focal is None:
+            return uv
+        c = np.asarray(self.centre, float)
+        return c + (uv - c) * (1.0 - np.asarray(depth, float).reshape(-1, 1) / self.focal)
+
+    def perspective(self, uv: np.ndarray, depth: np.ndarray) -> np.ndarray:
+        """`orthographic`'s inverse: where the camera sees points an orthographic one sees at `uv`."""
+        uv = np.asarray(uv, float).reshape(-1, 2)
+        if self.focal is None:
+            return uv
+        c = np.asarray(self.centre, float)
+        return c + (uv - c) / (1.0 - np.asarray(depth, float).reshape(-1, 1) / self.focal)
+
+
+def photo_camera(image, focal: float | None = None) -> Camera:
+    """The camera of a photo (a PIL image): `focal` (pixels) if given, else from its EXIF
+    (FocalLengthIn35mmFilm), else DEFAULT_FOCAL times its diagonal; the centre is the picture's."""
+    width, height = image.size
+    diagonal = float(np.hypot(width, height))
+    if focal is None:
+        try:
+            exif = image.getexif().get_ifd(0x8769)  # the Exif IFD
+            f35 = float(exif.get(0xA405) or 0)  # FocalLengthIn35mmFilm
+        except Exception:  # no or broken EXIF: the default lens
+            f35 = 0.0
+        focal = f35 / FILM_DIAGONAL_MM * diagonal if f35 > 0 else DEFAULT_FOCAL * diagonal
+    return Camera(float(focal), (width / 2.0, height / 2.0))
+
+
+@dataclass(frozen=True)
+class PhotoPair:
+    """How face-frame points project into the two photos (pixels, origin top-left, v down)."""
+
+    scale: float  # pixel space q -> face p = scale * rotation @ q + translation
+    rotation: np.ndarray
+    translation: np.ndarray
+    front_camera: Camera = Camera(None, (0.0, 0.0))
+    side_camera: Camera | None = None
+    view: object | None = None  # sideview.SideView: where the side photo sees pixel space
+    depth: float = 0.0  # q_z of the plane through the head's centre (the front camera's reference)
+    across: float = 0.0  # q_x of the plane through the head's centre (the side camera's reference)
+
+    def pixel_space(self, points: np.ndarray) -> np.ndarray:
+        """Face-frame points (n, 3) in pixel space q = (u, -v, depth), orthographic."""
+        return (np.asarray(points, float).reshape(-1, 3) - self.translation) @ self.rotation / self.scale
+
+    def front(self, points: np.ndarray) -> np.ndarray:
+        """(n, 2) pixel (u, v) of face-frame points on the front photo."""
+        q = self.pixel_space(points)
+        return self.front_camera.perspective(np.stack([q[:, 0], -q[:, 1]], axis=1), q[:, 2] - self.depth)
+
+    def side(self, points: np.ndarray) -> np.ndarray:
+        """(n, 2) pixel (u, v) of face-frame points on the side photo (there must be one)."""
+        q = self.pixel_space(points)
+        flat = self.view.pixels(q)
+        depth = -self.view.sign * self.view.a * (q[:, 0] - self.across)
+        return flat if self.side_camera is None else self.side_camera.perspective(flat, depth)
+
+    def front_camera_pose(self, height: int) -> tuple[np.ndarray, float]:
+        """(pose (4, 4) in the face frame, vertical field of view in radians) of the front photo's
+        camera, for a picture `height` pixels high: a render with it lies over the photo (an
+        orthographic camera is taken as one 1000 photo heights away)."""
+        focal = self.front_camera.focal or 1000.0 * height
+        cu, cv = self.front_camera.centre
+        pose = np.eye(4)
+        pose[:3, :3] = self.rotation
+        pose[:3, 3] = self.scale * self.rotation @ np.array([cu, -cv, self.depth + focal]) + self.translation
+        return pose, 2.0 * float(np.arctan(height / 2.0 / focal))
+
+    def side_camera_pose(self, height: int) -> tuple[np.ndarray, float]:
+        """(pose (4, 4) in the face frame, vertical field of view in radians) of the side photo's
+        camera, for a picture `height` pixels high (an orthographic one 1000 heights away)."""
+        camera = self.side_camera or Camera(None, (0.0, 0.0))
+        focal = camera.focal or 1000.0 * height
+        view = self.view
+        m0 = view.back(np.asarray(camera.centre, float)[None])[0]
+        sign = view.sign
+        # camera axes in pixel space: right = the side photo's u, up = its -v, back = towards the camera
+        right = np.array([0.0, 0.0, sign]) * np.cos(view.theta) + np.array([0.0, 1.0, 0.0]) * np.sin(view.theta)
+        up = np.array([0.0, 1.0, 0.0]) * np.cos(view.theta) - np.array([0.0, 0.0, sign]) * np.sin(view.theta)
+        back = np.cross(right, up)
+        eye = np.array([self.across, -m0[1], sign * m0[0]]) + back * focal / view.a
+        pose = np.eye(4)
+        pose[:3, :3] = self.rotation @ np.stack([right, up, back], axis=1)
+        pose[:3, 3] = self.scale * self.rotation @ eye + self.translation
+        return pose, 2.0 * float(np.arctan(height / 2.0 / focal))
+
+    def front_view(self) -> np.ndarray:
+        """Unit direction, in the face frame, from the head towards the front camera."""
+        d = self.rotation @ np.array([0.0, 0.0, 1.0])
+        return d / np.linalg.norm(d)
+
+    def side_view(self) -> np.ndarray:
+        """Unit direction, in the face frame, from the head towards the side camera."""
+        d = self.rotation @ np.array([-self.view.sign, 0.0, 0.0])
+        return d / np.linalg.norm(d)
+
+

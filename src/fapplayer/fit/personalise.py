@@ -1,0 +1,220 @@
+"""Personalisation from photos in three calls, for `fapplayer fit` and the personalisation page:
+
+    photos = find_points(front_image, side_image)        # or read_points(...) for given files
+    result = personalise(photos)                         # the fitted, textured head
+    result.save("me.glb")                                # + me.fdp.json, me.front.json, me.side.json
+
+`Photos` holds the pictures and what was found on them (feature points with their confidence,
+the face mesh, the side photo's facing, both silhouettes and cameras); a page moves points in
+`photos.front.points` / `photos.side.points` (marking them "given") and calls `personalise`
+again, with `dffd=False` for a quick preview and `texture=False` to skip the texture.
+"""
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import FaceFormatError
+from ..face.io.fdpjson import coordinates, read_point_json
+from ..face.model import FaceModel
+from .cameras import Camera, photo_camera
+from .landmarks import PhotoPoints
+
+MESH_POINTS = 468  # the face mesh's landmarks (MediaPipe's), without the irises
+
+
+@dataclass
+class Photos:
+    """A front photo and, if given, a side photo, with the points on them."""
+
+    front_image: object  # PIL RGB image
+    front: PhotoPoints
+    side_image: object | None = None
+    side: PhotoPoints | None = None
+    front_camera: Camera | None = None
+    side_camera: Camera | None = None
+    front_silhouette: np.ndarray | None = None  # (h, w) bool: the head against the background
+    side_silhouette: np.ndarray | None = None
+    warnings: list[str] = field(default_factory=list)
+
+    def face_mask(self) -> np.ndarray | None:
+        """(h, w) bool on the front photo: the face mesh's hull (the texture takes only these pixels)."""
+        from .texture import hull_mask
+
+        if self.front.mesh is None:
+            return None
+        return hull_mask(self.front.mesh, np.asarray(self.front_image).shape[:2])
+
+
+def given_points(points: dict, mesh: np.ndarray | None = None, facing: float | None = None) -> PhotoPoints:
+    """Points a person gave or corrected ({"2.1": (u, v), ...}): full confidence."""
+    points = {k: np.asarray(v, float) for k, v in points.items()}
+    return PhotoPoints(points, {k: "given" for k in points}, mesh=mesh, facing=facing)
+
+
+def find_points(front_image, side_image=None, *, front_path=None, side_path=None,
+                front_given: PhotoPoints | None = None, side_given: PhotoPoints | None = None,
+                focal: float | None = None) -> Photos:
+    """The points on the photos: found (the photos extra; the side photo's from its
+    silhouette), unless given; their cameras (EXIF, `focal` in pixels, or the default lens) and
+    silhouettes. A photo with no face, two faces or a turned face is a FaceFormatError naming its path."""
+    from .profile import silhouette
+
+    warnings = []
+    if front_given is None:
+        from .landmarks import front_points
+
+        front, _ = front_points(front_image, front_path)
+        warnings += front.warnings
+    else:
+        front = front_given
+    side = None
+    if side_image is not None:
+        if side_given is None:
+            from .landmarks import LandmarkerMissing, refuse_front_face
+            from .profile import side_points
+
+            try:
+                refuse_front_face(side_image, side_path)
+            except LandmarkerMissing:
+                pass  # the profile's own points need no model; only this check does
+            side, _ = side_points(side_image, side_path)
+            warnings += side.warnings
+        else:
+            side = side_given
+    return Photos(front_image, front, side_image, side, photo_camera(front_image, focal),
+                  None if side_image is None else photo_camera(side_image, focal),
+                  silhouette(front_image), None if side_image is None else silhouette(side_image), warnings)
+
+
+@dataclass
+class Personal:
+    """A head personalised from photos: the textured face, the fit (photos.PhotoFit), the photos."""
+
+    face: FaceModel
+    fit: object
+    photos: Photos
+
+    @property
+    def warnings(self) -> list[str]:
+        return list(dict.fromkeys(self.photos.warnings + self.fit.warnings))
+
+    def points_json(self, view: str) -> dict:
+        """The points of one photo ("front" or "side") as `read_points` reads them: the front's as
+        given or found (with the face mesh), the side's where the fitted head's profile lies."""
+        if view == "front":
+            return self.photos.front.as_json()
+        side = self.photos.side
+        placed = PhotoPoints({**side.points, **self.fit.side_points} if self.fit.side_points else dict(side.points),
+                             {**side.confidence, **{k: "fitted" for k in self.fit.side_points}},
+                             facing=side.facing)
+        return placed.as_json()
+
+    def save(self, mesh_path, fdp_path=None, *, points: bool = True) -> list[Path]:
+        """Write the head (.glb, .gltf or .obj) and its JSON FDP, and, with `points`, the photos'
+        points beside it as STEM.front.json and STEM.side.json; returns the paths written."""
+        from ..face.io import write_face
+        from ..files import write_text
+
+        written = list(write_face(self.face, mesh_path, fdp_path))
+        if points:
+            for view, path in points_files(mesh_path, self.photos.side is not None).items():
+                write_text(path, json.dumps(self.points_json(view), indent=1) + "\n")
+                written.append(path)
+        return written
+
+
+def points_files(mesh_path, side: bool) -> dict[str, Path]:
+    """Where `Personal.save` writes the photos' points: {"front": STEM.front.json[, "side": ...]}."""
+    mesh_path = Path(mesh_path)
+    stem = mesh_path.with_name(mesh_path.stem)
+    files = {"front": Path(f"{stem}.front.json")}
+    if side:
+        files["side"] = Path(f"{stem}.side.json")
+    return files
+
+
+def read_landmarks(path: str | Path) -> dict[str, np.ndarray]:
+    """A landmark file: JSON {"2.1": [u, v], ...} in pixels (optionally under "landmarks")."""
+    return read_point_json(path, 2, what="landmark", key="landmarks")
+
+
+def read_mesh_landmarks(path: str | Path) -> np.ndarray | None:
+    """The face mesh's landmarks a points file may hold ("mesh": [[u, v], ... 468]), or None."""
+    import json
+
+    path = Path(path)
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None  # read_landmarks has said what is wrong with the file
+    if not isinstance(doc, dict) or "mesh" not in doc:
+        return None
+    mesh = doc["mesh"]
+    rows = [coordinates(p, 2) for p in mesh] if isinstance(mesh, list) else None
+    if rows is None or len(rows) != MESH_POINTS or any(r is None for r in rows):
+        raise FaceFormatError(f"mesh: expected {MESH_POINTS} pixel positions [u, v] (the face mesh's landmarks)",
+                              path)
+    return np.array(rows)
+
+
+def read_photo(path: str | Path):
+    """A photo as an RGB PIL image (a missing or unreadable file is an error); its EXIF is kept."""
+    from PIL import Image, UnidentifiedImageError
+
+    path = Path(path)
+    try:
+        with Image.open(path) as im:
+            rgb = im.convert("RGB")
+            rgb.info["exif"] = im.info.get("exif", b"")  # the camera's focal length (cameras.photo_camera)
+            return rgb
+    except FileNotFoundError:
+        raise FaceFormatError("photo not found", path) from None
+    except (OSError, UnidentifiedImageError, ValueError) as exc:
+        raise FaceFormatError(f"photo cannot be read ({exc})", path) from None
+
+
+def read_points(path) -> PhotoPoints:
+    """A points file (STEM.front.json, STEM.side.json, or {"2.1": [u, v], ...}) as given points."""
+    doc = {}
+    try:
+        doc = json.loads(Path(path).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        pass  # read_landmarks says what is wrong
+    points = read_landmarks(path)
+    facing = doc.get("facing") if isinstance(doc, dict) and doc.get("facing") in (1, -1) else None
+    return given_points(points, read_mesh_landmarks(path), facing)
+
+
+def personalise(photos: Photos, *, face: FaceModel | None = None, modes=None, identity: bool = True,
+                head_outline: bool = False, dffd: bool = True, texture: bool = True, name: str | None = None
+                ) -> Personal:
+    """The head fitted to the photos (photos.fit_photos) and textured from them (texture.py).
+
+    `face` defaults to the built-in head, with its 100 identity modes unless `identity` is False
+    (or `modes` gives others); `head_outline`: the photos show the head's whole outline (short or
+    no hair, a plain background), so the side outline is used all round and the front one too."""
+    from .photos import fit_photos
+    from .texture import photo_texture
+
+    if face is None:
+        from ..heads import default_face
+
+        face = default_face()
+        if modes is None and identity:
+            from .identity import ict_identity_modes_100
+
+            modes = ict_identity_modes_100()
+    result = fit_photos(face, photos.front, photos.side, modes=modes, name=name,
+                        front_camera=photos.front_camera, side_camera=photos.side_camera,
+                        side_silhouette=photos.side_silhouette,
+                        front_silhouette=photos.front_silhouette if head_outline else None,
+                        head_outline=head_outline, dffd=dffd)
+    textured = result.face
+    if texture:
+        textured = photo_texture(result.face, result.pair, photos.front_image, photos.side_image,
+                                 front_mask=photos.face_mask(), side_mask=photos.side_silhouette)
+    return Personal(textured, result, photos)
