@@ -315,3 +315,45 @@ def refuse_front_face(image, path=None, *, landmarker: FaceLandmarker | None = N
         if mesh.presence >= MIN_PRESENCE and abs(mesh.turn()) < 45.0:
             raise FaceFormatError(f"expected a profile (the face turned 90 degrees), found a face turned only "
                                   f"{abs(mesh.turn()):.0f} degrees from the camera", path)
+
+
+#: Face mesh landmarks: the cheeks, the nose bridge and the nose (where a photo shows bare skin),
+#: and the upper edge of both brows (above it a forehead may be hair).
+SKIN_SAMPLE = (50, 280, 6, 4)
+BROW_TOPS = (70, 63, 105, 66, 107, 336, 296, 334, 293, 300)
+HAIR_DISTANCE = 3.0  # a forehead pixel this many standard deviations from the skin's colour is hair
+
+
+def face_pixels(image, mesh: np.ndarray) -> np.ndarray:
+    """(h, w) bool: the face's skin on a front photo: the face mesh's hull (`mesh`: its 468
+    landmarks, pixels), less what lies above the brows in a colour unlike the face's skin (a
+    fringe, a cap's brim). The skin's colour (chroma and log luminance) is sampled round the
+    cheeks and the nose."""
+    from scipy.ndimage import binary_dilation
+
+    from .texture import hull_mask
+
+    rgb = np.asarray(image.convert("RGB"), float)
+    h, w = rgb.shape[:2]
+    mesh = np.asarray(mesh, float)[:468, :2]
+    hull = hull_mask(mesh, (h, w))
+    luminance = np.maximum(rgb @ np.array([0.299, 0.587, 0.114]), 1.0)
+    colour = np.stack([(rgb[..., 2] - luminance) / luminance, (rgb[..., 0] - luminance) / luminance,
+                       np.log(luminance)], axis=-1)
+    size = float(np.ptp(mesh[:, 0]))  # the face's width
+    yy, xx = np.mgrid[0:h, 0:w] + 0.5
+    sample = np.zeros((h, w), bool)
+    for landmark in SKIN_SAMPLE:
+        u, v = mesh[landmark]
+        sample |= (xx - u) ** 2 + (yy - v) ** 2 < (0.05 * size) ** 2
+    if sample.sum() < 20:
+        return hull
+    centre = np.median(colour[sample], axis=0)
+    spread = np.cov(colour[sample].T) + np.diag([1e-4, 1e-4, 1e-3])
+    offset = colour - centre
+    distance = np.einsum("...i,ij,...j->...", offset, np.linalg.inv(spread), offset)
+    brows = mesh[list(BROW_TOPS)]
+    order = np.argsort(brows[:, 0])
+    forehead = yy < np.interp(xx, brows[order, 0], brows[order, 1]) - 0.04 * size
+    hair = hull & forehead & (distance > HAIR_DISTANCE ** 2)
+    return hull & ~binary_dilation(hair, iterations=2)

@@ -41,12 +41,13 @@ class Photos:
     warnings: list[str] = field(default_factory=list)
 
     def face_mask(self) -> np.ndarray | None:
-        """(h, w) bool on the front photo: the face mesh's hull (the texture takes only these pixels)."""
-        from .texture import hull_mask
+        """(h, w) bool on the front photo: the face's skin (landmarks.face_pixels: the texture
+        takes only these pixels), or None without the face mesh."""
+        from .landmarks import face_pixels
 
         if self.front.mesh is None:
             return None
-        return hull_mask(self.front.mesh, np.asarray(self.front_image).shape[:2])
+        return face_pixels(self.front_image, self.front.mesh)
 
 
 def given_points(points: dict, mesh: np.ndarray | None = None, facing: float | None = None) -> PhotoPoints:

@@ -18,6 +18,13 @@ import numpy as np
 from ..face.model import FaceModel, FacePart
 
 FALLBACK_WEIGHT = 0.05  # the head's own albedo against a photo's full weight of 1
+#: Taking a photo's shading out multiplies a colour by at most this, or divides it by as much,
+#: and fully only where the photo sees the surface at least this well (cos^2 of the angle).
+MAX_CORRECTION = 1.5
+FULL_CORRECTION = 0.25
+#: A photo's mask fades in over this share of its region's size (the face's, the head's).
+FEATHER = 0.1
+MATCH_BLUR = 0.02  # the width, as a share of the atlas's, over which the albedo is matched to the photos
 
 
 def cylinder_uv(part: FacePart) -> tuple[np.ndarray, np.ndarray]:
@@ -140,9 +147,9 @@ def shading(colours: np.ndarray, normals: np.ndarray, weights: np.ndarray, round
     lum = np.asarray(colours, float)[keep] @ np.array([0.299, 0.587, 0.114])
     basis, w = sh_basis(normals[keep]), w[keep]
     scale = max(float(np.average(lum, weights=w)), 1e-6)
-    ridge = np.diag([0.0, 1e-3, 1e-3, 1e-3, 3e-3, 3e-3, 3e-3, 3e-3, 3e-3]) * w.sum()
+    ridge = np.diag([0.0, 1e-3, 1e-3, 1e-3, 3e-3, 3e-3, 3e-3, 3e-3, 3e-3][:basis.shape[1]]) * w.sum()
     robust = np.ones_like(w)
-    coefficients = np.zeros(9)
+    coefficients = np.zeros(basis.shape[1])
     for _ in range(rounds):
         ww = w * robust
         coefficients = np.linalg.solve(basis.T @ (basis * ww[:, None]) + ridge, basis.T @ (ww * lum / scale))
@@ -152,49 +159,50 @@ def shading(colours: np.ndarray, normals: np.ndarray, weights: np.ndarray, round
     return coefficients * scale
 
 
-def unshaded(colours: np.ndarray, normals: np.ndarray, coefficients: np.ndarray | None, floor: float = 0.3
-             ) -> np.ndarray:
+def unshaded(colours: np.ndarray, normals: np.ndarray, coefficients: np.ndarray | None,
+             weights: np.ndarray | None = None) -> np.ndarray:
     """`colours` (n, 3) with the shading taken out: divided by the shading at their normals over
-    its mean over the lit half of the head (the photo's level of brightness is kept); the shading
-    is held above `floor` of its mean, so that a dark side is not blown up."""
+    its mean where the photo sees (`weights`, the photo's level of brightness kept there). The
+    correction is held within MAX_CORRECTION either way and fades out where the photo sees the
+    surface edge-on (weight below FULL_CORRECTION): there the fitted normals, and the shading
+    extrapolated to them, are least sure."""
+    colours = np.asarray(colours, float)
     if coefficients is None:
-        return np.asarray(colours, float)
+        return colours
     field = sh_basis(normals) @ coefficients
-    front = sh_basis(_hemisphere()) @ coefficients
-    mean = max(float(np.mean(front)), 1e-6)
-    return np.asarray(colours, float) * (mean / np.maximum(field, floor * mean))[:, None]
-
-
-def _hemisphere() -> np.ndarray:
-    """Unit normals spread over the half sphere facing +z (a face's own directions, roughly)."""
-    golden = np.pi * (3.0 - np.sqrt(5.0))
-    i = np.arange(400)
-    z = 1.0 - (i + 0.5) / 400
-    r = np.sqrt(1.0 - z * z)
-    return np.stack([r * np.cos(golden * i), r * np.sin(golden * i), z], axis=1)
+    weights = np.ones(len(colours)) if weights is None else np.asarray(weights, float)
+    mean = max(float(np.average(field, weights=weights)) if weights.sum() > 0 else float(field.mean()), 1e-6)
+    factor = np.clip(mean / np.maximum(field, 1e-6), 1.0 / MAX_CORRECTION, MAX_CORRECTION)
+    factor = factor ** np.clip(weights / FULL_CORRECTION, 0.0, 1.0)
+    return colours * factor[:, None]
 
 
 def depth_buffer(face: FaceModel, pose: np.ndarray, project, shape: tuple[int, int], cell: float) -> np.ndarray:
-    """(rows, cols) the nearest distance to the camera at `pose` of the drawn parts of `face`, on
-    a grid of `cell`-pixel squares over a picture of `shape` (h, w); `project` maps face-frame
-    points to its pixels. Empty squares are infinitely far; squares are widened by one, so that a
-    surface is never seen through its own triangles' gaps."""
+    """(rows, cols) the nearest distance to the camera at `pose` of the drawn parts of `face` (the
+    lashes aside: strands, not a surface), on a grid of `cell`-pixel squares over a picture of
+    `shape` (h, w); `project` maps face-frame points to its pixels. Each triangle is sampled
+    finer than a square; a square left empty between samples takes its nearest neighbour's."""
     from scipy.ndimage import minimum_filter
 
     h, w = shape
     rows, cols = int(np.ceil(h / cell)), int(np.ceil(w / cell))
     buffer = np.full((rows, cols), np.inf)
-    weights = np.array([[1, 0, 0], [0, 1, 0], [0, 0, 1], [.5, .5, 0], [0, .5, .5], [.5, 0, .5], [1 / 3, 1 / 3, 1 / 3]])
     for part in face.parts.values():
-        if part.role == "hidden" or len(part.faces) == 0:
+        if part.role in ("hidden", "lash") or len(part.faces) == 0:
             continue
+        corners_px = project(part.vertices)[part.faces]  # (t, 3, 2)
+        longest = float(np.max(np.linalg.norm(corners_px - np.roll(corners_px, 1, axis=1), axis=2)))
+        n = int(np.clip(np.ceil(2 * longest / cell), 1, 8))
+        ii, jj = np.mgrid[0:n + 1, 0:n + 1]
+        keep = ii + jj <= n
+        weights = np.stack([ii[keep], jj[keep], n - ii[keep] - jj[keep]], axis=1) / n
         points = np.einsum("sk,tkc->tsc", weights, part.vertices[part.faces]).reshape(-1, 3)
         pixels = project(points)
         distance = np.linalg.norm(points - pose[:3, 3], axis=1)
         i, j = np.floor(pixels[:, 1] / cell).astype(int), np.floor(pixels[:, 0] / cell).astype(int)
         ok = (i >= 0) & (i < rows) & (j >= 0) & (j < cols)
         np.minimum.at(buffer, (i[ok], j[ok]), distance[ok])
-    return minimum_filter(buffer, size=3)
+    return np.where(np.isinf(buffer), minimum_filter(buffer, size=3), buffer)
 
 
 def seen_from(buffer: np.ndarray, cell: float, pixels: np.ndarray, distance: np.ndarray, tolerance: float
@@ -228,11 +236,53 @@ class _Photo:
         to_camera = self.pose[:3, 3] - points
         distance = np.linalg.norm(to_camera, axis=1)
         cosine = np.einsum("ij,ij->i", normals, to_camera) / np.maximum(distance, 1e-300)
-        seen = seen_from(self.buffer, self.cell, pixels, distance, tolerance)
+        # a surface seen edge-on changes depth fast across a square: the tolerance grows with it
+        seen = seen_from(self.buffer, self.cell, pixels, distance, tolerance / np.clip(cosine, 0.2, 1.0))
         weight = np.clip(cosine, 0.0, None) ** 2 * inside * seen
         if self.weight_mask is not None:
             weight = weight * _sample(self.weight_mask[:, :, None], pixels)[0][:, 0]
         return colours, weight
+
+
+def matched_albedo(albedo: np.ndarray, photo: np.ndarray, total: np.ndarray, hit: np.ndarray) -> np.ndarray:
+    """The head's own albedo at the texels `hit` (n, 3) brought to the photos' colour, for where
+    no photo sees: multiplied by the photos' ratio to it, smoothed over the atlas (a Gaussian of
+    MATCH_BLUR of its width, weighted by where the photos see) and, far from anything seen, by
+    the ratio over all of it; near what the photos see, its own features (brows, lips, the shade
+    of its nostrils) are smoothed away too, so that they do not show beside the person's."""
+    from scipy.ndimage import gaussian_filter
+
+    seen = total > 0.3
+    if seen.sum() <= 10:
+        return albedo
+    height, width = hit.shape
+    sigma = MATCH_BLUR * width
+    where = np.flatnonzero(hit.ravel())
+
+    def blurred(values, weights):
+        """Normalised Gaussian average over the atlas of values (n, c) at the hit texels."""
+        field = np.zeros((height * width, values.shape[1] + 1))
+        field[where, :-1] = values * weights[:, None]
+        field[where, -1] = weights
+        field = field.reshape(height, width, -1)
+        out = np.stack([gaussian_filter(field[..., c], sigma, mode="wrap") for c in range(field.shape[2])], axis=-1)
+        out = out.reshape(-1, field.shape[2])[where]
+        return out[:, :-1] / np.maximum(out[:, -1:], 1e-9), out[:, -1]
+
+    luminance = albedo @ np.array([0.299, 0.587, 0.114])
+    skin = (luminance > 0.75 * np.median(luminance)).astype(float)
+    plain, _ = blurred(albedo, skin)  # the albedo's skin colour, without its features
+    ratio = np.log(np.maximum(photo / np.maximum(total, 1e-9)[:, None], 1.0)) - np.log(np.maximum(albedo, 1.0))
+    overall = np.median(ratio[seen], axis=0)
+    local, near = blurred(ratio - overall, seen.astype(float))
+    closeness = np.clip(near / 0.2, 0.0, 1.0)[:, None]
+    base = albedo * (1.0 - closeness) + plain * closeness
+    return base * np.exp(overall + local * closeness)
+
+
+def _extent(mask: np.ndarray | None, default: float) -> float:
+    """The size of a mask's region (the square root of its area), or `default` without one."""
+    return default if mask is None or not np.any(mask) else float(np.sqrt(np.count_nonzero(mask)))
 
 
 def photo_texture(face: FaceModel, pair, front_image, side_image, *, size: tuple[int, int] = (1024, 512),
@@ -256,10 +306,10 @@ def photo_texture(face: FaceModel, pair, front_image, side_image, *, size: tuple
     from .targets import eye_separation
 
     front_size = max(np.asarray(front_image).shape[:2])
-    front_weight = feathered(front_mask, 0.03 * front_size)
+    front_weight = feathered(front_mask, FEATHER * _extent(front_mask, front_size))
     side_weight = None
     if side_image is not None:
-        side_weight = feathered(side_mask, 0.03 * max(np.asarray(side_image).shape[:2]))
+        side_weight = feathered(side_mask, FEATHER * _extent(side_mask, max(np.asarray(side_image).shape[:2])))
     tolerance = 0.05 * eye_separation(face)
     front = _Photo(face, front_image, front_weight, pair.front_camera_pose, pair.front)
     side = None if side_image is None else _Photo(face, side_image, side_weight, pair.side_camera_pose, pair.side)
@@ -289,17 +339,6 @@ def photo_texture(face: FaceModel, pair, front_image, side_image, *, size: tuple
             mirror_rgb, w_mirror = side.colours(points * mirror, normals * mirror, tolerance)
             w_mirror = w_mirror * (w_side < 0.05)
             views += [(side_rgb, w_side, normals), (mirror_rgb, w_mirror, normals * mirror)]
-        if remove_shading:
-            corrected = []
-            for index, (rgb, weight, n) in enumerate(views):
-                if index == 2:  # the mirror image shares the side photo's light
-                    coefficients = side_coefficients
-                else:
-                    coefficients = shading(rgb, n, weight)
-                    if index == 1:
-                        side_coefficients = coefficients
-                corrected.append((unshaded(rgb, n, coefficients), weight, n))
-            views = corrected
         # Where no photo sees the head: the part's own albedo (its texture, or its colour), brought
         # to the photos' colour by one gain a channel measured where the photos do see it; it
         # enters the blend with a small constant weight, so photo and albedo meet without an edge.
@@ -310,12 +349,24 @@ def photo_texture(face: FaceModel, pair, front_image, side_image, *, size: tuple
             albedo = np.asarray(part.texture.convert("RGB"), float)
             th, tw = albedo.shape[:2]
             fallback, _ = _sample(albedo, np.stack([old_uv[:, 0] * tw, (1 - old_uv[:, 1]) * th], axis=1))
+        if remove_shading:
+            # The shading is measured on skin only: where the head's own albedo is skin, not the
+            # hair it paints on the scalp, the brows or the lips (a person's are there too).
+            luminance = fallback @ np.array([0.299, 0.587, 0.114])
+            skin = (luminance > 0.75 * np.median(luminance)).astype(float)
+            corrected = []
+            for index, (rgb, weight, n) in enumerate(views):
+                if index == 2:  # the mirror image shares the side photo's light
+                    coefficients = side_coefficients
+                else:
+                    coefficients = shading(rgb, n, weight * skin)
+                    if index == 1:
+                        side_coefficients = coefficients
+                corrected.append((unshaded(rgb, n, coefficients, weight), weight, n))
+            views = corrected
         total = sum(weight for _, weight, _ in views)
         photo = sum(weight[:, None] * rgb for rgb, weight, _ in views)
-        seen = total > 0.3
-        if seen.sum() > 10:
-            mean_photo = (photo[seen] / total[seen, None]).mean(axis=0)
-            fallback = fallback * (mean_photo / np.maximum(fallback[seen].mean(axis=0), 1e-6))
+        fallback = matched_albedo(fallback, photo, total, hit)
         blend = (photo + FALLBACK_WEIGHT * fallback) / (total + FALLBACK_WEIGHT)[:, None]
         atlas = np.zeros((height, width, 3))
         atlas[hit] = blend
