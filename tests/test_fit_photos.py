@@ -252,3 +252,46 @@ def test_photo_texture_takes_the_photos_light_out(head):
         values = atlas[np.minimum(((1 - uv[:, 1]) * 128).astype(int), 127), (uv[:, 0] * 256).astype(int) % 256, 1]
         spread[remove] = values.std() / values.mean()
     assert spread[True] < 0.5 * spread[False]
+
+
+def test_renders_of_a_person_give_their_head_through_outlines_and_cameras():
+    """The built-in head rendered as someone else (front and profile, 256x256, the renderer's
+    camera), the feature points where the render shows them, the outlines cut from the renders:
+    the fitted head is nearer the person than the generic one and than the points alone make
+    it, the side photo's view is found (no nod), and DFFD keeps within the shape bound."""
+    from fapplayer.fit import SHAPE_BOUND, ict_identity_modes_100
+    from fapplayer.fit.profile import silhouette
+    from fapplayer.heads import default_face
+    from fapplayer.render import Renderer
+    from fapplayer.render.camera import FIELD_OF_VIEW, project
+
+    head, modes = default_face(), ict_identity_modes_100()
+    w = np.random.default_rng(7).standard_normal(100)
+    truth = head.deformed({k: p.vertices + np.tensordot(w, modes[k], axes=1) for k, p in head.parts.items()})
+    pictures = {}
+    for view in ("front", "profile"):
+        with Renderer(truth, (256, 256), view=view) as renderer:
+            pictures[view] = (Image.fromarray(renderer.render()), renderer.camera_pose)
+    seen = ("2.1", "3.5", "3.6", "3.7", "3.8", "3.11", "3.12", "8.3", "8.4", "9.3", "8.1", "8.2", "4.3", "4.4")
+    front = {k: project(truth.feature_point(k)[None], pictures["front"][1], (256, 256))[0] for k in seen}
+    side = {k: project(truth.feature_point(k)[None], pictures["profile"][1], (256, 256))[0]
+            for k in ("9.3", "8.1", "8.2", "2.1")}
+    camera = Camera(128 / math.tan(FIELD_OF_VIEW / 2), (128.0, 128.0))
+    outlines = dict(front_silhouette=silhouette(pictures["front"][0]),
+                    side_silhouette=silhouette(pictures["profile"][0]))
+    fit = fit_photos(head, front, side, modes=modes, front_camera=camera, side_camera=camera, head_outline=True,
+                     **outlines)
+
+    def rms(face):
+        a = np.concatenate([p.vertices for p in face.parts.values()])
+        b = np.concatenate([p.vertices for p in truth.parts.values()])
+        s, r, t = similarity(a, b)
+        return float(np.sqrt(np.mean(np.sum((s * a @ r.T + t - b) ** 2, axis=1))))
+
+    points_only = fit_photos(head, front, side, modes=modes, front_camera=camera, side_camera=camera)
+    assert fit.used["side outline"] > 50 and fit.used["front outline"] > 50
+    assert rms(fit.face) < 0.8 * min(rms(head), rms(points_only.face))  # 0.19 cm against 0.26 and 0.25
+    assert abs(fit.pair.view.theta) < math.radians(2.0) and fit.pair.view.sign == -1.0
+    assert fit.fit.shape_change <= SHAPE_BOUND
+    for k in ("3.7", "9.3", "8.4"):  # the fitted head lies over the render where it was seen
+        assert np.linalg.norm(fit.pair.front(fit.face.feature_point(k)[None])[0] - front[k]) < 1.0

@@ -108,6 +108,39 @@ def _first_pose(rest, point, direction, value) -> tuple[float, np.ndarray, np.nd
     return float(s), rot, t
 
 
+def _damped_step(step, state, n_view, side, weight, residuals):
+    """(the state moved by the largest of step, step/2, ... step/128 that does not raise the
+    cost, that fraction); the state itself when none does (a face of negative size is an error)."""
+    from ..geometry import rotation
+    from .sideview import SideView
+
+    w, s, rot, t, view = state
+
+    def moved(fraction):
+        part = fraction * step
+        turned_by = rotation(part[4:7], float(np.linalg.norm(part[4:7]))) @ rot
+        new_view = view if side is None else SideView(view.a + part[7], view.theta + part[8],
+                                                      view.offset + np.array([0.0, part[9]]), view.sign)
+        return w + part[7 + n_view:], s + part[0], turned_by, t + part[1:4], new_view
+
+    def cost(w_, s_, rot_, t_, view_):
+        _, _, g, sg = residuals(w_, s_, rot_, t_, view_)
+        total = float(np.sum(weight[:len(g)] * g * g)) + float(w_ @ w_)
+        if side is not None:
+            total += float(np.sum(weight[len(g):] * sg * sg)) + (view_.theta / side.turn_sigma) ** 2
+        return total
+
+    fraction, now = 1.0, cost(*state)
+    for _ in range(8):
+        candidate = moved(fraction)
+        if candidate[1] > 0 and cost(*candidate) <= now * (1 + 1e-12):
+            return candidate, fraction
+        fraction *= 0.5
+    if not s > 0:
+        raise MissingFeaturePointsError("the targets cannot be matched by a face of positive size")
+    return state, 0.0
+
+
 @dataclass(frozen=True)
 class SideRows:
     """Measurements on a side photo (sideview.SideView): row j says that point `point[j]`, seen
@@ -217,14 +250,13 @@ def solve_rows(rest: np.ndarray, basis: np.ndarray, point: np.ndarray, direction
         scaled[unmeasured, unmeasured] = 1.0
         scaled[4:7, 4:7] += 1e-6 * np.eye(3)
         step = cho_solve(cho_factor(scaled), rhs / diag) / diag
-        s_new = s + step[0]
-        if not s_new > 0:
-            raise MissingFeaturePointsError("the targets cannot be matched by a face of positive size")
+
+        # Gauss-Newton's step, halved while it would not lower the cost (or would turn the face
+        # inside out): a far start or a turn the linear model misjudges does not throw it off.
+        candidate, fraction = _damped_step(step, (w, s, rot, t, view), n_view, side, weight, residuals)
+        step = step * fraction
         angle = float(np.linalg.norm(step[4:7]))
-        w, s, t = w + step[7 + n_view:], s_new, t + step[1:4]
-        rot = rotation(step[4:7], angle) @ rot
-        if side is not None:
-            view = SideView(view.a + step[7], view.theta + step[8], view.offset + np.array([0.0, step[9]]), view.sign)
+        w, s, rot, t, view = candidate
         done = (np.abs(step[7 + n_view:]).max(initial=0.0) < TOLERANCE and abs(step[0]) < TOLERANCE * s
                 and angle < TOLERANCE and (side is None or abs(step[7]) < TOLERANCE * view.a))
         _, _, gaps, side_gaps = residuals(w, s, rot, t, view)

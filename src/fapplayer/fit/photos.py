@@ -94,10 +94,13 @@ def _points_of(points) -> tuple[dict[str, np.ndarray], dict[str, str], np.ndarra
     return {k: np.asarray(v, float) for k, v in points.items()}, {}, None, None
 
 
-def _facing_from_points(side: Mapping[str, np.ndarray]) -> float:
-    """+1 when the nose stands towards +u of the eyes, ears and the back of the skull on a side photo."""
+def _facing_from_points(side: Mapping[str, np.ndarray], silhouette: np.ndarray | None = None) -> float:
+    """+1 when the face looks towards +u on a side photo: its nose stands that way of the eyes,
+    ears and the back of the skull, or of the middle of the head's silhouette."""
     behind = [side[k][0] for k in ("3.5", "3.6", "3.7", "3.8", "10.1", "10.2", "10.9", "10.10", "11.4", "11.6")
               if k in side]
+    if not behind and silhouette is not None and np.any(silhouette):
+        behind = [float(np.mean(np.nonzero(silhouette)[1])) + 0.5]
     if "9.3" in side and behind:
         return 1.0 if side["9.3"][0] > np.mean(behind) else -1.0
     return 1.0
@@ -181,14 +184,14 @@ class _Measured:
         """The skin's vertices on the side photo's outline (orthographic until the view is known)."""
         away = np.tile(-self.sign * X, (len(sq), 1))
         if view is None:
-            return rim_outline(self.skin, sq, away, sq[:, [2, 1]], self.side_allowed, RIM_CELL * self.es * s)
+            return rim_outline(self.skin, sq, away, sq[:, [2, 1]], self.side_allowed, max(RIM_CELL * self.es * s, 1.0))
         to_camera = away
         if self.side_camera.focal is not None:
             m0 = view.back(np.asarray(self.side_camera.centre, float)[None])[0]
             eye = np.array([centre[0] - self.sign * self.side_camera.focal / view.a, -m0[1], self.sign * m0[0]])
             to_camera = eye - sq
         return rim_outline(self.skin, sq, to_camera, self.side_pixels(sq, view, centre), self.side_allowed,
-                           RIM_CELL * self.es * s * view.a)
+                           max(RIM_CELL * self.es * s * view.a, 1.0))
 
     def front_rim(self, sq, centre, s) -> np.ndarray:
         """The skin's vertices on the front photo's outline."""
@@ -197,7 +200,7 @@ class _Measured:
         if self.front_camera.focal is not None:
             cu, cv = self.front_camera.centre
             to_camera = np.array([cu, -cv, centre[2] + self.front_camera.focal]) - sq
-        return rim_outline(self.skin, sq, to_camera, pixels, self.front_allowed, RIM_CELL * self.es * s)
+        return rim_outline(self.skin, sq, to_camera, pixels, self.front_allowed, max(RIM_CELL * self.es * s, 1.0))
 
     # -- rows
     def front_rows(self, q, depth, contour_rows, s) -> tuple[list, list, list]:
@@ -424,7 +427,7 @@ def fit_photos(face: FaceModel, front, side=None, *, modes: Mapping[str, np.ndar
         raise MissingFeaturePointsError("fitting needs at least 3 landmarks on feature points the face defines, "
                                         f"found {len(set(front) | set(side))}")
     if facing is None and side:
-        facing = _facing_from_points(side)
+        facing = _facing_from_points(side, side_silhouette)
     sign = 1.0 if (facing is None or facing > 0) else -1.0
     front_camera, side_camera = front_camera or Camera(None, (0.0, 0.0)), side_camera or Camera(None, (0.0, 0.0))
     problem = _Measured(face, front, side, side_confidence, modes, mesh_given if front_mesh is None else front_mesh,
