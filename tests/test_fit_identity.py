@@ -7,6 +7,7 @@ from test_fit import assert_landed
 
 from fapplayer.geometry import rotation
 from fapplayer.fit import fit_face, fit_identity, fit_person
+from fapplayer.fit.identity import shaped_by
 
 
 @pytest.fixture(scope="module")
@@ -27,8 +28,9 @@ def person(face, modes, seed: int, used: int = 30):
     w = rng.standard_normal(used)
     rot, s, t = rotation(rng.standard_normal(3), 0.2), 1.1, rng.standard_normal(3)
     move = lambda p: s * np.asarray(p) @ rot.T + t  # noqa: E731
-    vertices = {k: move(p.vertices + np.tensordot(w, modes[k][:used], axes=1)) for k, p in face.parts.items()}
-    return face.deformed(vertices, {k: move(fp.position) for k, fp in face.feature_points.items()})
+    shaped = shaped_by(face, {k: m[:used] for k, m in modes.items()}, w)  # free points follow the shape
+    vertices = {k: move(p.vertices) for k, p in shaped.parts.items()}
+    return face.deformed(vertices, {k: move(fp.position) for k, fp in shaped.feature_points.items()})
 
 
 def rms(a, b) -> float:
@@ -89,3 +91,25 @@ def test_song_feature_points_on_the_built_in_head_make_no_monster(head):
     gap = (fit.face.feature_point("2.2") - fit.face.feature_point("2.3")) @ fit.rotation[:, 1] / fit.scale
     rest = (shaped.feature_point("2.2") - shaped.feature_point("2.3"))[1]
     assert gap == pytest.approx(rest, abs=1e-6)
+
+
+def test_a_widened_head_is_plausible_and_a_raised_crown_is_named(head):
+    """A head 15 % wider everywhere is a person (no warning, and the free points over the crown
+    and in the neck follow the identity instead of standing out as implausible); a crown raised
+    3 cm alone is not: it is named, moved only the plausible share, and nothing spikes."""
+    from fapplayer.fit import SHAPE_BOUND, ict_identity_modes_100
+
+    modes = ict_identity_modes_100()
+    wide = fit_person(head, {k: fp.position * [1.15, 1, 1] for k, fp in head.feature_points.items()}, modes=modes)
+    assert not wide.implausible and not wide.short and not wide.warnings
+    assert wide.shape_change <= SHAPE_BOUND
+    targets = {k: fp.position.copy() for k, fp in head.feature_points.items()}
+    targets["11.4"] = targets["11.4"] + [0.0, 3.0, 0.0]
+    raised = fit_person(head, targets, modes=modes)
+    # named, and maybe the hair's thickness over it too (11.5, a free point the raised crown
+    # carries past its target)
+    assert set(raised.implausible) <= {"11.4", "11.5"} and any("11.4" in w for w in raised.warnings)
+    assert raised.shape_change <= SHAPE_BOUND
+    shaped = raised.identity.align(raised.identity.face.parts["skin"].vertices)
+    moved = np.linalg.norm(raised.face.parts["skin"].vertices - shaped, axis=1) / raised.scale
+    assert moved.max() < 0.6  # cm: the crown rises a little, smoothly, not by the 3 cm asked

@@ -272,6 +272,27 @@ def solve_rows(rest: np.ndarray, basis: np.ndarray, point: np.ndarray, direction
     return w, s, rot, t, rho, view
 
 
+def shaped_by(face: FaceModel, modes: Mapping[str, np.ndarray], w: np.ndarray, near: int = 8) -> FaceModel:
+    """`face` with identity weights `w` on `modes` (part -> (K, n, 3)); its free feature points (on no
+    vertex: a head pivot, the hair's thickness over the crown) move as their `near` nearest vertices do."""
+    from scipy.spatial import cKDTree
+
+    if not modes or not len(w):
+        return face
+    vertices = {name: part.vertices + np.tensordot(w, modes[name], axes=1) for name, part in face.parts.items()
+                if name in modes}
+    free = {k: fp.position for k, fp in face.feature_points.items() if fp.part is None}
+    positions = {}
+    if free and vertices:
+        rest = np.concatenate([face.parts[name].vertices for name in vertices])
+        moved = np.concatenate(list(vertices.values()))
+        _, nearest = cKDTree(rest).query(np.array(list(free.values())), k=min(near, len(rest)))
+        nearest = nearest.reshape(len(free), -1)
+        shift = (moved[nearest] - rest[nearest]).mean(axis=1)
+        positions = {k: p + d for (k, p), d in zip(free.items(), shift)}
+    return face.deformed(vertices, positions, name=face.name)
+
+
 def fit_identity(face: FaceModel, targets: Mapping[str, object], modes: Mapping[str, np.ndarray], *,
                  measured: Mapping[str, object] | None = None, noise: float | None = None) -> IdentityFit:
     """The identity (weights of `modes`, part -> (K, n, 3)) and pose that best explain `targets`.
@@ -288,9 +309,7 @@ def fit_identity(face: FaceModel, targets: Mapping[str, object], modes: Mapping[
     basis = np.stack([modes[fp.part][:, fp.vertex] for fp in fps], axis=0).transpose(0, 2, 1).astype(float)
     sigma0 = (NOISE if noise is None else noise) * eye_separation(face)
     w, s, rot, t, rho = solve_identity(rest, basis, goal[on_vertex], mask[on_vertex], sigma0)
-    vertices = {name: part.vertices + np.tensordot(w, modes[name], axes=1) for name, part in face.parts.items()
-                if name in modes}
-    shaped = face.deformed(vertices, name=face.name)
+    shaped = shaped_by(face, modes, w)
     kept = [ids[i] for i in on_vertex]
     predicted = s * np.array([shaped.feature_point(k) for k in kept]) @ rot.T + t
     return IdentityFit(w, shaped, s, rot, t, kept, predicted, rho)

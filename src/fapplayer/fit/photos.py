@@ -404,7 +404,7 @@ def fit_photos(face: FaceModel, front, side=None, *, modes: Mapping[str, np.ndar
     orthographic ones; `photo_camera(image)` gives a photo's. `dffd=False` stops after the
     identity (a quick preview)."""
     from .fit import Fit, fit_person
-    from .identity import NOISE, IdentityFit
+    from .identity import NOISE, IdentityFit, shaped_by
     from .targets import parse_targets
 
     front, _, mesh_given, _ = _points_of(front)
@@ -439,8 +439,7 @@ def fit_photos(face: FaceModel, front, side=None, *, modes: Mapping[str, np.ndar
         targets, measured, where = problem.dffd_targets(state, view, curve)
 
     w, s, rot, t = state
-    shaped = face.deformed({k: p.vertices + np.tensordot(w, modes[k], axes=1) for k, p in face.parts.items()
-                            if k in modes}, name=face.name) if modes else face
+    shaped = shaped_by(face, modes, w)
     predicted = s * np.array([shaped.feature_point(k) for k in problem.fit_ids]).reshape(-1, 3) @ rot.T + t
     identity = IdentityFit(w, shaped, s, rot, t, list(problem.fit_ids), predicted, rho[:problem.n_fp])
     if dffd:
