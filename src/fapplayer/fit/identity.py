@@ -169,9 +169,6 @@ def solve_rows(rest: np.ndarray, basis: np.ndarray, point: np.ndarray, direction
     """
     from scipy.linalg import cho_factor, cho_solve
 
-    from ..geometry import rotation
-    from .sideview import SideView
-
     rest = np.asarray(rest, float)
     basis = np.asarray(basis, float)
     point = np.asarray(point, np.int64)

@@ -354,16 +354,9 @@ def photo_texture(face: FaceModel, pair, front_image, side_image, *, size: tuple
             # hair it paints on the scalp, the brows or the lips (a person's are there too).
             luminance = fallback @ np.array([0.299, 0.587, 0.114])
             skin = (luminance > 0.75 * np.median(luminance)).astype(float)
-            corrected = []
-            for index, (rgb, weight, n) in enumerate(views):
-                if index == 2:  # the mirror image shares the side photo's light
-                    coefficients = side_coefficients
-                else:
-                    coefficients = shading(rgb, n, weight * skin)
-                    if index == 1:
-                        side_coefficients = coefficients
-                corrected.append((unshaded(rgb, n, coefficients, weight), weight, n))
-            views = corrected
+            lights = [shading(rgb, n, weight * skin) for rgb, weight, n in views[:2]]
+            lights += lights[1:]  # the mirror image (views[2]) shares the side photo's light
+            views = [(unshaded(rgb, n, light, weight), weight, n) for (rgb, weight, n), light in zip(views, lights)]
         total = sum(weight for _, weight, _ in views)
         photo = sum(weight[:, None] * rgb for rgb, weight, _ in views)
         fallback = matched_albedo(fallback, photo, total, hit)
