@@ -1,11 +1,16 @@
-"""`fapplayer view`: a local HTTP server for the viewer page, on 127.0.0.1 and a free port.
+"""The local HTTP servers of our pages, on 127.0.0.1 and a free port: `fapplayer view` here, the
+personalisation page (`fapplayer fit --interactive`) in studio.py.
 
-It serves only its own files and what the user named: the page, the vendored three.js and
-viewer.js (static/, nothing outside it), the scene (the face, animated by the stream given, as
-`fapplayer export` writes it), the audio file given, and it turns a .fap the page posts
+`LocalServer` is what they share. It serves only its own files and what the user named: its
+page, the vendored three.js and the page scripts (static/, nothing outside it), and what its
+`get` and `post` answer. Requests naming another host are refused (a page elsewhere cannot
+reach it through a DNS name pointed at 127.0.0.1), and so are posts from another origin (a page
+elsewhere cannot make the user's browser post to it). A failure is one `error:` line.
+
+The viewer's server (`ViewServer`) answers the scene (the face, animated by the stream given,
+as `fapplayer export` writes it) and the audio file given, and turns a .fap the page posts
 (dropped on it) into a scene with `fapplayer.read_fap`, so the page plays every dialect Python
-reads with Python's values. Requests naming another host are refused (a page elsewhere cannot
-reach it through a DNS name pointed at 127.0.0.1).
+reads with Python's values.
 """
 from __future__ import annotations
 
@@ -17,7 +22,7 @@ from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from pathlib import Path
 from urllib.parse import parse_qs, unquote, urlsplit
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Callable, NamedTuple
 
 from ..errors import FapplayerError
 from .page import served_page, static_dir
@@ -70,15 +75,28 @@ class Viewer:
         return self.scene
 
 
-class ViewServer(ThreadingHTTPServer):
-    """The viewer's HTTP server on 127.0.0.1 (port 0: a free one); `url` is the page."""
+class Reply(NamedTuple):
+    """An answer: HTTP status, body, content type."""
+
+    status: int
+    body: bytes
+    kind: str = "text/plain; charset=utf-8"
+
+
+def refusal(status: int, text: str) -> Reply:
+    """A one-line plain-text answer (an `error:` line for the page to show)."""
+    return Reply(status, (text + "\n").encode("utf-8"))
+
+
+class LocalServer(ThreadingHTTPServer):
+    """A page's HTTP server on 127.0.0.1 (port 0: a free one); `url` is the page. Subclasses answer
+    `get` and `post`; /static/ (the page's own files) is answered here."""
 
     daemon_threads = True
+    name = "fapplayer"  # who prints a warning
 
-    def __init__(self, viewer: Viewer, port: int = 0):
+    def __init__(self, port: int = 0):
         super().__init__((HOST, port), Handler)
-        self.viewer = viewer
-        self.page = served_page(audio=viewer.audio is not None).encode("utf-8")
         self.static = static_dir().resolve()
 
     @property
@@ -91,6 +109,12 @@ class ViewServer(ThreadingHTTPServer):
         port = self.server_address[1]
         return host in (f"{HOST}:{port}", f"localhost:{port}")
 
+    def allowed_origin(self, origin: str | None, site: str | None) -> bool:
+        """Whether a post comes from this server's own page (or from no page at all: a script, a test)."""
+        if site not in (None, "same-origin", "none"):
+            return False
+        return origin is None or origin.startswith("http://") and self.allowed_host(origin[len("http://"):])
+
     def handle_error(self, request, client_address) -> None:
         """A page that went away mid-answer (a reload, a closed tab) is no error; anything else is one line."""
         import sys
@@ -98,42 +122,102 @@ class ViewServer(ThreadingHTTPServer):
         error = sys.exc_info()[1]
         if isinstance(error, (BrokenPipeError, ConnectionResetError, ConnectionAbortedError, TimeoutError)):
             return
-        print(f"warning: fapplayer view: a request failed: {type(error).__name__}: {error}", file=sys.stderr)
+        print(f"warning: {self.name}: a request failed: {type(error).__name__}: {error}", file=sys.stderr)
 
     def start(self) -> threading.Thread:
         """Serve in a background thread (tests, benchmarks); `shutdown()` stops it."""
-        thread = threading.Thread(target=self.serve_forever, name="fapplayer-view", daemon=True)
+        thread = threading.Thread(target=self.serve_forever, name=self.name, daemon=True)
         thread.start()
         return thread
 
+    def static_file(self, relative: str) -> Reply:
+        """A file of static/ (nothing outside it, only the kinds a page loads)."""
+        target = (self.static / relative).resolve()
+        if self.static not in target.parents or not target.is_file() or target.suffix not in TYPES:
+            return refusal(HTTPStatus.NOT_FOUND, "error: not found")
+        return Reply(HTTPStatus.OK, target.read_bytes(), TYPES[target.suffix])
+
+    def get(self, path: str, query: dict[str, list[str]]) -> Reply | None:
+        """The answer to GET `path` (None: not found)."""
+        return None
+
+    def post(self, path: str, query: dict[str, list[str]], length: int, read: Callable[[], bytes]) -> Reply | None:
+        """The answer to POST `path` with a body of `length` bytes that `read()` returns (None: not found).
+        A FapplayerError raised is answered as its one `error:` line."""
+        return None
+
+
+class ViewServer(LocalServer):
+    """The viewer's HTTP server on 127.0.0.1: /, /scene.glb, /audio, POST /stream?name=NAME."""
+
+    name = "fapplayer view"
+
+    def __init__(self, viewer: Viewer, port: int = 0):
+        super().__init__(port)
+        self.viewer = viewer
+        self.page = served_page(audio=viewer.audio is not None).encode("utf-8")
+
+    def get(self, path: str, query: dict[str, list[str]]) -> Reply | None:
+        """The page, the scene and the audio."""
+        viewer = self.viewer
+        if path in ("/", "/index.html"):
+            return Reply(HTTPStatus.OK, self.page, TYPES[".html"])
+        if path == "/scene.glb":
+            return Reply(HTTPStatus.OK, viewer.scene, TYPES[".glb"])
+        if path == "/audio" and viewer.audio is not None:
+            try:
+                data = viewer.audio.read_bytes()
+            except OSError as exc:
+                return refusal(HTTPStatus.NOT_FOUND, f"error: {viewer.audio}: {exc.strerror or exc}")
+            kind = (TYPES.get(viewer.audio.suffix.lower()) or mimetypes.guess_type(viewer.audio.name)[0]
+                    or "application/octet-stream")
+            return Reply(HTTPStatus.OK, data, kind)
+        return None
+
+    def post(self, path: str, query: dict[str, list[str]], length: int, read: Callable[[], bytes]) -> Reply | None:
+        """A dropped .fap: its scene."""
+        if path != "/stream":
+            return None
+        name = os.path.basename(query.get("name", ["dropped.fap"])[0]) or "dropped.fap"
+        if not 0 <= length <= MAX_STREAM_BYTES:
+            return refusal(HTTPStatus.REQUEST_ENTITY_TOO_LARGE,
+                           f"error: {name}: {length} bytes is more than a .fap stream of {MAX_STREAM_BYTES // 2**20} MB")
+        return Reply(HTTPStatus.OK, self.viewer.read_posted(read(), name), TYPES[".glb"])
+
 
 class Handler(BaseHTTPRequestHandler):
-    """Routes: / (the page), /static/... (its files), /scene.glb, /audio, POST /stream?name=NAME."""
+    """Checks a request (host, origin, length), answers /static/ and asks the server for the rest."""
 
-    server: ViewServer
+    server: LocalServer
     protocol_version = "HTTP/1.1"
 
     def log_message(self, format, *args) -> None:  # noqa: A002 - the base class's name
-        pass  # a request log on the terminal helps nobody running a local viewer
+        pass  # a request log on the terminal helps nobody running a local page
 
-    def _send(self, status: int, body: bytes, kind: str = "text/plain; charset=utf-8") -> None:
-        self.send_response(status)
-        self.send_header("Content-Type", kind)
-        self.send_header("Content-Length", str(len(body)))
+    def _send(self, reply: Reply) -> None:
+        self.send_response(reply.status)
+        self.send_header("Content-Type", reply.kind)
+        self.send_header("Content-Length", str(len(reply.body)))
         self.send_header("Cache-Control", "no-store")
         self.send_header("X-Content-Type-Options", "nosniff")
         self.end_headers()
         if self.command != "HEAD":
-            self.wfile.write(body)
-
-    def _refuse(self, status: int, text: str) -> None:
-        self._send(status, (text + "\n").encode("utf-8"))
+            self.wfile.write(reply.body)
 
     def _checked(self) -> bool:
         if not self.server.allowed_host(self.headers.get("Host")):
-            self._refuse(HTTPStatus.FORBIDDEN, "error: this server answers only to 127.0.0.1 and localhost")
+            self._send(refusal(HTTPStatus.FORBIDDEN, "error: this server answers only to 127.0.0.1 and localhost"))
             return False
         return True
+
+    def _answer(self, ask: Callable[[], Reply | None]) -> None:
+        try:
+            reply = ask()
+        except FapplayerError as exc:
+            reply = refusal(HTTPStatus.BAD_REQUEST, f"error: {exc.user_message()}")
+        except Exception as exc:  # a bug of ours: one line for the page, the server keeps serving
+            reply = refusal(HTTPStatus.INTERNAL_SERVER_ERROR, f"error: internal error: {type(exc).__name__}: {exc}")
+        self._send(reply if reply is not None else refusal(HTTPStatus.NOT_FOUND, "error: not found"))
 
     def do_HEAD(self) -> None:  # noqa: N802 - http.server's name
         self.do_GET()
@@ -141,58 +225,32 @@ class Handler(BaseHTTPRequestHandler):
     def do_GET(self) -> None:  # noqa: N802 - http.server's name
         if not self._checked():
             return
-        path = unquote(urlsplit(self.path).path)
-        viewer = self.server.viewer
-        if path in ("/", "/index.html"):
-            self._send(HTTPStatus.OK, self.server.page, TYPES[".html"])
-        elif path == "/scene.glb":
-            self._send(HTTPStatus.OK, viewer.scene, TYPES[".glb"])
-        elif path == "/audio" and viewer.audio is not None:
-            try:
-                data = viewer.audio.read_bytes()
-            except OSError as exc:
-                self._refuse(HTTPStatus.NOT_FOUND, f"error: {viewer.audio}: {exc.strerror or exc}")
-                return
-            kind = (TYPES.get(viewer.audio.suffix.lower()) or mimetypes.guess_type(viewer.audio.name)[0]
-                    or "application/octet-stream")
-            self._send(HTTPStatus.OK, data, kind)
-        elif path.startswith("/static/"):
-            self._static(path[len("/static/"):])
-        else:
-            self._refuse(HTTPStatus.NOT_FOUND, "error: not found")
-
-    def _static(self, relative: str) -> None:
-        root = self.server.static
-        target = (root / relative).resolve()
-        if root not in target.parents or not target.is_file() or target.suffix not in TYPES:
-            self._refuse(HTTPStatus.NOT_FOUND, "error: not found")
+        url = urlsplit(self.path)
+        path = unquote(url.path)
+        if path.startswith("/static/"):
+            self._send(self.server.static_file(path[len("/static/"):]))
             return
-        self._send(HTTPStatus.OK, target.read_bytes(), TYPES[target.suffix])
+        self._answer(lambda: self.server.get(path, parse_qs(url.query)))
 
     def do_POST(self) -> None:  # noqa: N802 - http.server's name
         if not self._checked():
             return
-        url = urlsplit(self.path)
-        if url.path != "/stream":
-            self._refuse(HTTPStatus.NOT_FOUND, "error: not found")
+        if not self.server.allowed_origin(self.headers.get("Origin"), self.headers.get("Sec-Fetch-Site")):
+            self._send(refusal(HTTPStatus.FORBIDDEN, "error: this server takes posts from its own page only"))
             return
-        name = os.path.basename(parse_qs(url.query).get("name", ["dropped.fap"])[0]) or "dropped.fap"
+        url = urlsplit(self.path)
         try:
             length = int(self.headers.get("Content-Length", ""))
         except ValueError:
-            self._refuse(HTTPStatus.LENGTH_REQUIRED, "error: the stream's length is missing")
+            self._send(refusal(HTTPStatus.LENGTH_REQUIRED, "error: the request's length is missing"))
             return
-        if not 0 <= length <= MAX_STREAM_BYTES:
-            self._refuse(HTTPStatus.REQUEST_ENTITY_TOO_LARGE,
-                         f"error: {name}: {length} bytes is more than a .fap stream of {MAX_STREAM_BYTES // 2**20} MB")
-            return
-        data = self.rfile.read(length)
-        try:
-            scene = self.server.viewer.read_posted(data, name)
-        except FapplayerError as exc:
-            self._refuse(HTTPStatus.BAD_REQUEST, f"error: {exc.user_message()}")
-            return
-        except Exception as exc:  # a bug of ours: one line for the page, the server keeps serving
-            self._refuse(HTTPStatus.INTERNAL_SERVER_ERROR, f"error: internal error: {type(exc).__name__}: {exc}")
-            return
-        self._send(HTTPStatus.OK, scene, TYPES[".glb"])
+        body: list[bytes] = []
+
+        def read() -> bytes:
+            if not body:
+                body.append(self.rfile.read(length))
+            return body[0]
+
+        self._answer(lambda: self.server.post(unquote(url.path), parse_qs(url.query), length, read))
+        if not body:  # the body left unread would be taken for the next request
+            self.close_connection = True
