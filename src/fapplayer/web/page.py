@@ -1,4 +1,5 @@
-"""The viewer's page: static/index.html with its import map, its configuration and viewer.js.
+"""The viewer's page: static/index.html with its import map, its configuration and viewer.js
+(and the personalisation page, static/studio.html and studio.js, served only).
 
 Two forms, one page:
 - **served** (`fapplayer view`): modules load from the server's /static/, the scene and the
@@ -66,8 +67,8 @@ def _data_url(kind: str, data: bytes) -> str:
     return f"data:{kind};base64," + base64.b64encode(data).decode("ascii")
 
 
-def _template() -> str:
-    return (static_dir() / "index.html").read_text(encoding="utf-8")
+def _template(name: str = "index.html") -> str:
+    return (static_dir() / name).read_text(encoding="utf-8")
 
 
 def _script_json(data: dict) -> str:
@@ -75,8 +76,8 @@ def _script_json(data: dict) -> str:
     return json.dumps(data, separators=(",", ":")).replace("</", "<\\/")
 
 
-def _fill(importmap: dict, config: dict, viewer: str) -> str:
-    page = _template()
+def _fill(importmap: dict, config: dict, viewer: str, template: str = "index.html") -> str:
+    page = _template(template)
     page = page.replace("<!--fapplayer:importmap-->",
                         f'<script type="importmap">{_script_json({"imports": importmap})}</script>')
     page = page.replace("<!--fapplayer:config-->",
@@ -84,11 +85,19 @@ def _fill(importmap: dict, config: dict, viewer: str) -> str:
     return page.replace("<!--fapplayer:viewer-->", viewer)
 
 
+SERVED_IMPORTS = {"three": "./static/three/build/three.module.js", "three/addons/": "./static/three/examples/jsm/"}
+
+
 def served_page(*, audio: bool) -> str:
     """The page `fapplayer view` serves: modules, scene and audio from the server."""
-    imports = {"three": "./static/three/build/three.module.js", "three/addons/": "./static/three/examples/jsm/"}
     config = {"scene": "scene.glb", "audio": "audio" if audio else None, "drop": True}
-    return _fill(imports, config, '<script type="module" src="./static/viewer.js"></script>')
+    return _fill(SERVED_IMPORTS, config, '<script type="module" src="./static/viewer.js"></script>')
+
+
+def studio_page() -> str:
+    """The personalisation page `fapplayer fit --interactive` serves (studio.html, studio.js, the same three.js)."""
+    return _fill(SERVED_IMPORTS, {"session": "session.json"}, '<script type="module" src="./static/studio.js"></script>',
+                 template="studio.html")
 
 
 def self_contained_page(glb: bytes, audio: bytes | None = None, audio_type: str = "audio/wav") -> str:
