@@ -163,9 +163,10 @@ def fit(args: argparse.Namespace) -> int:
     # The points found on a photo are written beside the output, to be corrected and given back
     # with --front-landmarks / --side-landmarks; points given that way are not written again.
     found_files = {}
-    if args.front and not args.front_landmarks:
+    # The page saves both photos' points, moved or not (so --X-landmarks must not name them).
+    if args.front and (args.interactive or not args.front_landmarks):
         found_files["the front photo's points"] = Path(f"{stem}.front.json")
-    if args.side and not args.side_landmarks:
+    if args.side and (args.interactive or not args.side_landmarks):
         found_files["the side photo's points"] = Path(f"{stem}.side.json")
     outputs = {("-o" if what == "the mesh" else "--fdp-out" if what == "the FDP" else what): path
                for what, path in face_files(args.output, args.fdp_out).items()}
@@ -181,6 +182,9 @@ def fit(args: argparse.Namespace) -> int:
         raise FapplayerError("--side needs --front: the front photo gives x and y, the side only adds depth")
     if (args.targets is None) == (args.front is None):
         raise FapplayerError("give either TARGETS.json or --front PHOTO (and --side PHOTO), not both")
+    if args.interactive and args.targets is not None:
+        raise FapplayerError("--interactive adjusts points on photos: give --front PHOTO (and --side PHOTO), "
+                             "not TARGETS.json")
     face = load_face(args.face, args.fdp) if args.face else default_face()
     notes = list(face.warnings)
     # The built-in head has identity modes: the fit finds the person's shape before DFFD.
@@ -199,6 +203,8 @@ def fit(args: argparse.Namespace) -> int:
         fitted = fit.face
         notes += fitted.warnings
         summary = f"fitted {len(targets)} feature points of {face.name!r}"
+    elif args.interactive:
+        return _fit_interactive(args, face, modes, notes)
     else:
         front_image = photos.read_photo(args.front)
         side_image = photos.read_photo(args.side) if args.side else None
@@ -217,6 +223,49 @@ def fit(args: argparse.Namespace) -> int:
         print(f"warning: {note}", file=sys.stderr)
     print(f"{summary}: wrote {mesh} and {fdp}")
     print(f"play it with: fapplayer play STREAM.fap --face {mesh} --fdp {fdp}")
+    return 0
+
+
+def _fit_interactive(args: argparse.Namespace, face, modes, notes: list[str]) -> int:
+    """fapplayer fit --interactive: the points found (or given) shown on a page to adjust; Save writes."""
+    import signal
+    from pathlib import Path
+
+    from ..fit import photos
+    from ..web.studio import Outputs, Photo, Studio, StudioServer
+
+    front_image = photos.read_photo(args.front)
+    side_image = photos.read_photo(args.side) if args.side else None
+    front, side, facing, front_mask, side_mask = _photo_points(args, front_image, side_image, notes)
+    outputs = Outputs.beside(args.output, args.fdp_out, ["front", "side"] if side is not None else ["front"])
+    studio = Studio(face, Photo("front", Path(args.front), front_image, front, front_mask),
+                    None if side is None else Photo("side", Path(args.side), side_image, side, side_mask),
+                    outputs, modes=modes, facing=facing)
+    _print_found(front, side, None, {})
+    for note in dict.fromkeys(notes):
+        print(f"warning: {note}", file=sys.stderr)
+    try:
+        server = StudioServer(studio, args.port)
+    except OSError as exc:
+        raise FapplayerError(f"cannot listen on 127.0.0.1:{args.port}: {exc.strerror or exc}") from None
+    studio.on_save = lambda result: print(f"saved: wrote {', '.join(result['written'])}", flush=True)
+    print(f"fapplayer fit --interactive: {server.url} (Save writes {outputs.mesh}; Ctrl-C stops it)", flush=True)
+    if not args.no_browser:
+        import webbrowser
+
+        webbrowser.open(server.url)
+    try:
+        server.serve_forever()
+    except KeyboardInterrupt as exc:  # Ctrl-C is how the page's server ends; other stop signals report as usual
+        if getattr(exc, "signum", signal.SIGINT) != signal.SIGINT:
+            raise
+        if studio.unsaved():
+            print("warning: the points were changed on the page since the last save and are not written",
+                  file=sys.stderr)
+        print("fapplayer fit --interactive: stopped", file=sys.stderr)
+        return 0
+    finally:
+        server.server_close()
     return 0
 
 
@@ -264,7 +313,7 @@ def _print_found(front, side, result, written: dict) -> None:
     if side is not None:
         origin = "found" if "given" not in side.confidence.values() else "given"
         print(f"side photo: {len(side.points)} points {origin} on the profile: {listing(side)}")
-    if result.from_prior:
+    if result is not None and result.from_prior:
         print(f"from the identity prior ({len(result.from_prior)}): {', '.join(sorted(result.from_prior, key=_fp_order))}")
     for what, path in written.items():
         print(f"wrote {what} to {path} (correct them and give them back with "

@@ -90,6 +90,12 @@ def _fit_arguments(p: argparse.ArgumentParser) -> None:
                                             "finding them")
     p.add_argument("--no-identity", action="store_true",
                    help="fit the built-in head by DFFD alone, without its identity modes")
+    p.add_argument("--interactive", action="store_true",
+                   help="open a page on 127.0.0.1 showing the photos' points, draggable, and the fitted head; "
+                        "its Save writes the outputs and both point files")
+    p.add_argument("--port", type=int, default=0, help="with --interactive: the port (default: a free one)")
+    p.add_argument("--no-browser", action="store_true",
+                   help="with --interactive: print the page's address without opening a browser")
 
 
 def _say_arguments(p: argparse.ArgumentParser) -> None:
