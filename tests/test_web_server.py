@@ -22,11 +22,14 @@ def server(face_and_animator):
     srv.server_close()
 
 
-def request(server, method: str, path: str, body: bytes | None = None, host: str | None = None):
+def request(server, method: str, path: str, body: bytes | None = None, host: str | None = None,
+            headers: dict | None = None):
     port = server.server_address[1]
     conn = http.client.HTTPConnection("127.0.0.1", port, timeout=60)
     conn.putrequest(method, path, skip_host=True)
     conn.putheader("Host", host or f"127.0.0.1:{port}")
+    for k, v in (headers or {}).items():
+        conn.putheader(k, v)
     if body is not None:
         conn.putheader("Content-Length", str(len(body)))
     conn.endheaders(body)
@@ -114,3 +117,13 @@ def test_a_page_that_leaves_mid_answer_is_no_error(server, capfd):
     time.sleep(0.5)
     assert request(server, "GET", "/")[0] == 200  # still serving
     assert capfd.readouterr().err == ""
+
+
+def test_refuses_posts_from_other_pages(server):
+    # A page elsewhere may make the browser post to 127.0.0.1 (a simple request needs no preflight).
+    data = shared_path("streams", "vreng_anger.fap").read_bytes()
+    for headers in ({"Origin": "http://attacker.example"}, {"Sec-Fetch-Site": "cross-site"}):
+        status, body = request(server, "POST", "/stream?name=x.fap", data, headers=headers)
+        assert status == 403 and body.startswith(b"error:"), headers
+    own = {"Origin": f"http://127.0.0.1:{server.server_address[1]}", "Sec-Fetch-Site": "same-origin"}
+    assert request(server, "POST", "/stream?name=x.fap", data, headers=own)[0] == 200

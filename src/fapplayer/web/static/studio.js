@@ -188,7 +188,10 @@ class PhotoPanel {
     const confidence = this.photo.confidence || {};
     const start = state.session.points[this.view] || {};
     for (const [id, g] of this.markers) if (!(id in points)) { g.remove(); this.markers.delete(id); }
-    for (const [id, [u, v]] of Object.entries(points)) {
+    // A name shows where it has room (zoom in to read crowded ones; a hovered or selected point always shows its name).
+    const entries = Object.entries(points);
+    const room = 18 * k;
+    for (const [id, [u, v]] of entries) {
       let g = this.markers.get(id);
       if (!g) { g = this.marker(id, this.layer, 'pt'); this.markers.set(id, g); }
       g.setAttribute('transform', `translate(${u} ${v}) scale(${k})`);
@@ -196,6 +199,7 @@ class PhotoPanel {
       g.classList.toggle('changed', !was || Math.hypot(was[0] - u, was[1] - v) > 0.005);
       g.classList.toggle('low', ['C', 'rough'].includes(confidence[id]));
       g.classList.toggle('selected', !!state.selected && state.selected.view === this.view && state.selected.id === id);
+      g.classList.toggle('crowded', entries.some(([other, [ou, ov]]) => other !== id && Math.abs(ou - u) < room && Math.abs(ov - v) < 0.6 * room));
     }
     this.drawHead(k);
     this.caption.textContent = `${this.view}: ${this.photo.name}, ${Object.keys(points).length} points`
