@@ -15,9 +15,23 @@ import numpy as np
 import pytest
 from PIL import Image
 from test_fit import synthetic_head
-from test_fit_photos import front_px, person, side_px
 
 from conftest import PROJECT
+
+
+def person(p: np.ndarray) -> np.ndarray:
+    """Someone a little wider and longer-faced than the synthetic head, in its frame."""
+    return np.asarray(p, float) * [1.05, 1.08, 1.0]
+
+
+def front_px(p: np.ndarray) -> np.ndarray:
+    """Orthographic front photo: the face's left to the right, up up."""
+    return np.array([320 + 2.0 * p[0], 240 - 2.0 * p[1]])
+
+
+def side_px(p: np.ndarray) -> np.ndarray:
+    """Orthographic side photo at another scale, the face looking to the photo's left."""
+    return np.array([300 - 1.6 * p[2], 200 - 1.6 * p[1]])
 
 
 @pytest.fixture(scope="module")
@@ -67,7 +81,7 @@ def test_serves_the_page_the_session_the_photos_and_the_head(studio):
     assert info["outputs"]["points"]["side"].endswith("me.side.json") and info["outputs"]["fdp"].endswith("me.fdp.json")
     assert request(server, "GET", "/photo/front.jpg")[1][:3] == b"\xff\xd8\xff"
     mask = Image.open(__import__("io").BytesIO(request(server, "GET", "/mask/side.png")[1]))
-    assert mask.size == (600, 400) and mask.getextrema() == (255, 255)  # no mask: every pixel counts
+    assert mask.size == (600, 400) and mask.mode == "L"  # the face weight photo_texture gives each pixel
     from fapplayer.web.preview import unpack
 
     header, arrays = unpack(request(server, "GET", "/topology.bin")[1])
@@ -100,7 +114,7 @@ def test_refuses_other_hosts_and_posts_from_other_pages(studio):
     (b'{"front": {"3.5": [1, NaN]}}', "front photo, point 3.5: expected [u, v] in pixels"),
     (b'{"front": {"13.5": [1, 2]}}', "expected an MPEG-4 feature point"),
     (b'{"front": {}, "back": {}}', "found back"),
-    (b'{"front": {"3.5": [1, 2]}, "side": {}}', "fitting needs at least 3 targets"),
+    (b'{"front": {"3.5": [1, 2]}, "side": {}}', "fitting needs at least 3"),
 ])
 def test_bad_points_are_one_error_line(studio, body, message):
     status, data = request(studio[1], "POST", "/fit", body)

@@ -222,7 +222,7 @@ class Studio:
 
     def photo_points(self, view: str, points: Mapping[str, list[float]]) -> PhotoPoints:
         """The points of one photo as a point file keeps them: what moved or was added says so."""
-        from ..fit.landmarks import PhotoPoints
+        from dataclasses import replace
 
         found = self.photos[view].points
         confidence = {}
@@ -234,9 +234,9 @@ class Studio:
                 confidence[k] = found.confidence.get(k, "given")
             else:
                 confidence[k] = MOVED
-        return PhotoPoints({k: np.asarray(uv, float) for k, uv in points.items()}, confidence,
-                           {k: v for k, v in found.depth.items() if k in points}, found.score, found.turn,
-                           list(found.warnings))
+        # whatever else the photo's points hold (the detector's score, its turn) stays as it was
+        return replace(found, points={k: np.asarray(uv, float) for k, uv in points.items()}, confidence=confidence,
+                       depth={k: v for k, v in found.depth.items() if k in points}, warnings=list(found.warnings))
 
     def save(self, points: Mapping[str, Mapping[str, list[float]]]) -> dict:
         """Fit `points`, texture the head from the photos, write every output; what was written."""
