@@ -162,3 +162,38 @@ def test_a_dragged_point_moves_the_head_and_save_writes_both(browser, studio):
     written = sorted(p.name for p in outputs.mesh.parent.iterdir())
     assert written == ["front.png", "me.fdp.json", "me.front.json", "me.glb", "me.side.json", "side.png"], written
     assert page.errors == [], page.errors
+
+
+def test_a_point_the_photo_lacked_is_added_by_dragging_the_heads_own_and_delete_removes_one(browser, studio):
+    session, server = studio
+    page = browser
+    page.errors.clear()
+    page.open(server.url + f"?size={SIZE[0]}x{SIZE[1]}", ready="window.studio.ready")
+    page.evaluate("window.studio.settled()")
+    page.evaluate("document.getElementById('prior').click()")  # the head's other points on the photos
+    start = session.start_points()
+    added = "5.3"  # a cheek point: on no photo, shown where the fit put it
+    assert added not in start["side"] and added not in start["front"]
+    u, v = page.evaluate(f"window.studio.landed('front', {json.dumps(added)})")
+    a = page.evaluate(f"window.studio.client('front', {u}, {v})")
+    under = f"document.elementFromPoint({a['x']}, {a['y']}).closest('.prior')"
+    assert page.evaluate(f"{under} && {under}.dataset.id") == added
+    mouse(page, "mouseMoved", a, 0)
+    mouse(page, "mousePressed", a)
+    mouse(page, "mouseMoved", {"x": a["x"] + 4, "y": a["y"] + 3})
+    mouse(page, "mouseReleased", {"x": a["x"] + 4, "y": a["y"] + 3}, 0)
+    placed = page.evaluate(f"window.studio.points().front[{json.dumps(added)}]")
+    assert placed is not None and placed[0] > u and placed[1] > v
+    # the selected point goes with Delete (the side photo's chin, say)
+    page.evaluate("window.studio.select('side', '2.10')")
+    page.call("Input.dispatchKeyEvent", type="keyDown", key="Delete", code="Delete", windowsVirtualKeyCode=46)
+    page.call("Input.dispatchKeyEvent", type="keyUp", key="Delete", code="Delete", windowsVirtualKeyCode=46)
+    assert "2.10" not in page.evaluate("window.studio.points().side")
+    result = page.evaluate("window.studio.settled().then(() => window.studio.save())")
+    assert result["moved"] == {"front": [added], "side": []}
+    front = json.loads(session.outputs.points["front"].read_text())
+    side = json.loads(session.outputs.points["side"].read_text())
+    assert front["confidence"][added] == "added" and front["landmarks"][added] == pytest.approx(placed, abs=0.01)
+    assert "2.10" not in side["landmarks"] and set(side["landmarks"]) == set(start["side"]) - {"2.10"}
+    assert session.fit(page.evaluate("window.studio.points()"))[0].measured[added] == "front"
+    assert page.errors == [], page.errors

@@ -15,6 +15,7 @@
 //   points" on, the points no photo measured show where the fit put them; dragging one onto the
 //   photo measures it there.
 import * as THREE from 'three';
+import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
 
 const config = JSON.parse(document.getElementById('fapplayer-config').textContent);
 const params = new URLSearchParams(location.search);
@@ -212,6 +213,7 @@ class PhotoPanel {
     this.priors.replaceChildren();
     if (!preview.ready) return;
     const points = this.points;
+    const priors = [];
     const cross = `M-4,0H4M0,-4V4`;
     for (const id of preview.pointIds) {
       const landed = preview.landed(this.view, id);
@@ -227,7 +229,13 @@ class PhotoPanel {
       } else if (preview.visibleOn(this.view, id)) {
         const g = this.marker(id, this.priors, 'prior');
         g.setAttribute('transform', `translate(${gu} ${gv}) scale(${k})`);
+        priors.push([g, gu, gv]);
       }
+    }
+    const room = 18 * k, all = [...priors.map(([, u, v]) => [u, v]), ...Object.values(points)];
+    for (const [g, u, v] of priors) {
+      const near = all.filter(([ou, ov]) => Math.abs(ou - u) < room && Math.abs(ov - v) < 0.6 * room).length;
+      g.classList.toggle('crowded', near > 1);
     }
   }
 
@@ -317,6 +325,7 @@ function showHover(view, id) {
 
 // Something moved: the head follows now, the photos redraw.
 function changed() {
+  if (preview.mode === 'saved') preview.showing('preview'); // the saved head is no longer the points' head
   preview.update();
   for (const panel of Object.values(panels)) panel.draw();
   describeFit();
@@ -407,13 +416,14 @@ class Preview {
     this.renderer.setPixelRatio(fixedSize ? 1 : window.devicePixelRatio);
     this.renderer.setScissorTest(true);
     container.appendChild(this.renderer.domElement);
+    this.orbit();
     this.scene = new THREE.Scene();
     this.background = new THREE.Color(0.16, 0.16, 0.17);
     this.cameras = VIEWS3D.map(() => new THREE.PerspectiveCamera(22, 1, 1, 1000));
-    this.labels = VIEWS3D.map((v) => {
+    this.labels = VIEWS3D.map((v, i) => {
       const label = document.createElement('div');
       label.className = 'viewlabel';
-      label.textContent = v.label;
+      label.textContent = i === 0 ? `${v.label} (drag to turn)` : v.label;
       container.appendChild(label);
       return label;
     });
@@ -426,6 +436,46 @@ class Preview {
     this.pending = false;
     this.parts = [];
     this.yaw = 0;
+    this.pitch = 0;
+    this.live = new THREE.Group(); // the preview's parts
+    this.scene.add(this.live);
+    this.saved = null; // the head Save wrote, as it was written (photo_texture's atlas)
+  }
+
+  // The saved .glb in place of the preview (until a point moves again), drawn with the same light.
+  async showSaved(url) {
+    const gltf = await new GLTFLoader().loadAsync(url);
+    const shown = new Set(this.parts.map((p) => p.info.name));
+    const group = new THREE.Group();
+    gltf.scene.updateMatrixWorld(true);
+    gltf.scene.traverse((object) => {
+      if (!object.isMesh || !shown.has(object.name)) return;
+      const geometry = object.geometry.clone().applyMatrix4(object.matrixWorld);
+      geometry.computeVertexNormals();
+      const source = object.material;
+      const defines = source.map ? { USE_OWN_MAP: '' } : {};
+      if (source.map) { source.map.colorSpace = THREE.NoColorSpace; source.map.needsUpdate = true; }
+      const uniforms = { ...this.parts[0].mesh.material.uniforms, photo: { value: 0 }, ownMap: { value: source.map || null },
+        color: { value: new THREE.Vector4(source.color.r, source.color.g, source.color.b, source.opacity) } };
+      const mesh = new THREE.Mesh(geometry, new THREE.ShaderMaterial({ uniforms, defines, vertexShader: VERTEX, fragmentShader: FRAGMENT, side: THREE.DoubleSide }));
+      mesh.frustumCulled = false;
+      group.add(mesh);
+    });
+    if (this.saved) this.scene.remove(this.saved);
+    this.saved = group;
+    this.scene.add(group);
+    this.showing('saved');
+  }
+
+  showing(what) {
+    if (what === 'saved' && !this.saved) what = 'preview';
+    this.live.visible = what === 'preview';
+    if (this.saved) this.saved.visible = what === 'saved';
+    this.mode = what;
+    const button = document.getElementById('shown');
+    button.disabled = !this.saved;
+    button.textContent = what === 'saved' ? 'showing: saved head' : 'showing: preview';
+    this.requestDraw();
   }
 
   async load(session, topologyBuffer) {
@@ -465,7 +515,7 @@ class Preview {
       const mesh = new THREE.Mesh(geometry, material);
       mesh.name = info.name;
       mesh.frustumCulled = false;
-      this.scene.add(mesh);
+      this.live.add(mesh);
       this.parts.push({ info, mesh, faces, index, offset: info.offset, count: info.vertices, normals: new Float32Array(3 * info.vertices) });
     }
     this.positions = new Float32Array(3 * this.n);
@@ -606,11 +656,42 @@ class Preview {
     const distance = 1.45 * this.extent / (2 * Math.tan(THREE.MathUtils.degToRad(11)));
     const angles = { 'three-quarter': side * Math.PI / 4 + this.yaw, front: 0, side: side * Math.PI / 2 };
     VIEWS3D.forEach((view, i) => {
-      const camera = this.cameras[i], t = angles[view.name];
-      camera.position.set(this.centre.x + distance * Math.sin(t), this.centre.y, this.centre.z + distance * Math.cos(t));
+      const camera = this.cameras[i], t = angles[view.name], p = i === 0 ? this.pitch : 0;
+      camera.position.set(this.centre.x + distance * Math.sin(t) * Math.cos(p), this.centre.y + distance * Math.sin(p),
+        this.centre.z + distance * Math.cos(t) * Math.cos(p));
       camera.near = distance / 10; camera.far = distance * 10;
       camera.lookAt(this.centre);
       camera.updateProjectionMatrix();
+    });
+  }
+
+  // Dragging in the large view turns it about the head; a double click there turns it back.
+  orbit() {
+    const canvas = this.renderer.domElement;
+    let from = null;
+    const inLarge = (e) => {
+      const r = canvas.getBoundingClientRect(), [x, y, w, h] = VIEWS3D[0].rect;
+      const u = (e.clientX - r.left) / r.width, v = (e.clientY - r.top) / r.height;
+      return u >= x && u <= x + w && v >= y && v <= y + h;
+    };
+    canvas.addEventListener('pointerdown', (e) => {
+      if (!this.ready || !inLarge(e)) return;
+      from = [e.clientX, e.clientY, this.yaw, this.pitch];
+      canvas.setPointerCapture(e.pointerId);
+    });
+    canvas.addEventListener('pointermove', (e) => {
+      if (!from) return;
+      this.yaw = from[2] - (e.clientX - from[0]) * 0.01;
+      this.pitch = Math.max(-1.2, Math.min(1.2, from[3] + (e.clientY - from[1]) * 0.01));
+      this.placeCameras();
+      this.requestDraw();
+    });
+    canvas.addEventListener('pointerup', () => { from = null; });
+    canvas.addEventListener('dblclick', (e) => {
+      if (!this.ready || !inLarge(e)) return;
+      this.yaw = 0; this.pitch = 0;
+      this.placeCameras();
+      this.requestDraw();
     });
   }
 
@@ -702,6 +783,7 @@ async function save() {
     state.saving = false;
     describeFit();
     setStatus(`saved ${result.written.join(', ')} (${result.seconds.toFixed(1)} s)` + (key === pointsKey(state.points) ? '' : ' - changed since'));
+    if (result.glb && key === pointsKey(state.points)) await preview.showSaved(`${result.glb}?${Date.now()}`);
     return result;
   } catch (err) {
     state.saving = false;
@@ -732,6 +814,7 @@ function reset() {
 saveButton.addEventListener('click', () => save().catch(() => {}));
 undoButton.addEventListener('click', undo);
 document.getElementById('reset').addEventListener('click', reset);
+document.getElementById('shown').addEventListener('click', () => preview.showing(preview.mode === 'saved' ? 'preview' : 'saved'));
 document.getElementById('labels').addEventListener('change', (e) => document.body.classList.toggle('nolabels', !e.target.checked));
 document.getElementById('prior').addEventListener('change', (e) => document.body.classList.toggle('noprior', !e.target.checked));
 document.body.classList.add('noprior');
@@ -790,7 +873,7 @@ async function start() {
   const fitted = requestFit(); // the first fit runs while the head's topology and textures load
   await preview.load(session, await (await fetchOk('topology.bin')).arrayBuffer());
   await fitted;
-  if (state.fit) preview.setFit(state.fit);
+  if (state.fit) { preview.setFit(state.fit); changed(); }
   saveButton.disabled = false;
   if (state.error) throw new Error(state.error);
 }
