@@ -892,7 +892,7 @@ window.studio = {
   vertices: (name) => preview.vertices(name),
   featurePoint: (id) => preview.featurePoint(id),
   landed: (view, id) => preview.landed(view, id),
-  select,
+  select: (view, id) => { select(view, id); if (id != null) showHover(view, id); },
   save,
   undo,
   draw: () => { preview.draw(); return true; },
