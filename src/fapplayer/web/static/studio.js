@@ -879,7 +879,7 @@ async function start() {
 }
 
 // What tests (and the curious, from the console) can ask the page.
-window.studioInternals = { preview, panels, state };
+window.studioInternals = { preview, panels, state, requestFit }; // for benchmarks/bench_studio.py
 window.studio = {
   ready: start().then(() => true, (err) => { setStatus(String(err.message || err), 'error'); throw err; }),
   state,
