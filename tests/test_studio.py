@@ -15,6 +15,7 @@ import time
 
 import numpy as np
 import pytest
+from chromium import start_chromium
 
 SIZE = (1280, 760)
 PHOTO = (360, 360)
@@ -24,14 +25,7 @@ PROFILE = ("9.3", "9.15", "8.1", "2.2", "2.3", "8.2", "2.10", "2.1", "11.4")  # 
 
 @pytest.fixture(scope="module")
 def browser():
-    from fapplayer.web.headless import BrowserError, Chromium, find_chromium
-
-    if find_chromium() is None:
-        pytest.skip("Chromium is not installed (Debian: apt-get install chromium; `make setup` installs it)")
-    try:
-        chromium = Chromium(SIZE)
-    except BrowserError as exc:
-        pytest.skip(f"Chromium does not start here: {exc}")
+    chromium = start_chromium(SIZE)
     yield chromium
     chromium.close()
 
@@ -79,6 +73,14 @@ def studio(tmp_path_factory):
     server.server_close()
 
 
+def fresh_page(browser, server):
+    """The page loaded anew (its points as found), its first fit shown."""
+    browser.errors.clear()
+    browser.open(server.url + f"?size={SIZE[0]}x{SIZE[1]}", ready="window.studio.ready")
+    browser.evaluate("window.studio.settled()")
+    return browser
+
+
 def mouse(page, kind: str, at: dict, buttons: int = 1) -> None:
     page.call("Input.dispatchMouseEvent", type=kind, x=at["x"], y=at["y"], button="left", buttons=buttons,
               clickCount=1)
@@ -89,10 +91,7 @@ def test_a_dragged_point_moves_the_head_and_save_writes_both(browser, studio):
     from fapplayer.web.preview import drag_maps, jacobian
 
     session, server = studio
-    page = browser
-    page.errors.clear()
-    page.open(server.url + f"?size={SIZE[0]}x{SIZE[1]}", ready="window.studio.ready")
-    page.evaluate("window.studio.settled()")
+    page = fresh_page(browser, server)
     start = session.start_points()
     before = session.fit(start)[0]  # the fit the page shows (the session keeps the newest)
     point = f"window.studio.featurePoint({json.dumps(POINT)})"
@@ -166,10 +165,7 @@ def test_a_dragged_point_moves_the_head_and_save_writes_both(browser, studio):
 
 def test_a_point_the_photo_lacked_is_added_by_dragging_the_heads_own_and_delete_removes_one(browser, studio):
     session, server = studio
-    page = browser
-    page.errors.clear()
-    page.open(server.url + f"?size={SIZE[0]}x{SIZE[1]}", ready="window.studio.ready")
-    page.evaluate("window.studio.settled()")
+    page = fresh_page(browser, server)
     page.evaluate("document.getElementById('prior').click()")  # the head's other points on the photos
     start = session.start_points()
     added = "5.3"  # a cheek point: on no photo, shown where the fit put it

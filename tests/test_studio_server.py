@@ -4,7 +4,7 @@ from its own page only, bad points one error line; a fit's preview agrees with t
 input and serves until Ctrl-C."""
 from __future__ import annotations
 
-import http.client
+import io
 import json
 import os
 import signal
@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 from PIL import Image
 from test_fit import synthetic_head
+from test_web_server import request
 
 from conftest import PROJECT
 
@@ -55,21 +56,6 @@ def studio(tmp_path_factory):
     server.server_close()
 
 
-def request(server, method: str, path: str, body: bytes | None = None, headers: dict | None = None):
-    port = server.server_address[1]
-    conn = http.client.HTTPConnection("127.0.0.1", port, timeout=120)
-    conn.putrequest(method, path, skip_host=True)
-    for k, v in {"Host": f"127.0.0.1:{port}", **(headers or {})}.items():
-        conn.putheader(k, v)
-    if body is not None:
-        conn.putheader("Content-Length", str(len(body)))
-    conn.endheaders(body)
-    response = conn.getresponse()
-    data = response.read()
-    conn.close()
-    return response.status, data
-
-
 def test_serves_the_page_the_session_the_photos_and_the_head(studio):
     session, server = studio
     status, page = request(server, "GET", "/")
@@ -80,7 +66,7 @@ def test_serves_the_page_the_session_the_photos_and_the_head(studio):
     assert info["photos"]["front"]["width"] == 640 and info["points"]["front"].keys() == session.photos["front"].points.points.keys()
     assert info["outputs"]["points"]["side"].endswith("me.side.json") and info["outputs"]["fdp"].endswith("me.fdp.json")
     assert request(server, "GET", "/photo/front.jpg")[1][:3] == b"\xff\xd8\xff"
-    mask = Image.open(__import__("io").BytesIO(request(server, "GET", "/mask/side.png")[1]))
+    mask = Image.open(io.BytesIO(request(server, "GET", "/mask/side.png")[1]))
     assert mask.size == (600, 400) and mask.mode == "L"  # the face weight photo_texture gives each pixel
     from fapplayer.web.preview import unpack
 
@@ -98,11 +84,11 @@ def test_serves_nothing_else(studio, path):
 
 def test_refuses_other_hosts_and_posts_from_other_pages(studio):
     server = studio[1]
-    assert request(server, "GET", "/session.json", headers={"Host": "attacker.example"})[0] == 403
+    assert request(server, "GET", "/session.json", host="attacker.example")[0] == 403
     points = json.dumps(studio[0].start_points()).encode()
     for headers in ({"Origin": "http://attacker.example"}, {"Origin": "null"}, {"Sec-Fetch-Site": "cross-site"},
                     {"Origin": f"http://127.0.0.1:{server.server_address[1] + 1}"}):
-        status, body = request(server, "POST", "/save", points, headers)
+        status, body = request(server, "POST", "/save", points, headers=headers)
         assert status == 403 and body.startswith(b"error:"), headers
     assert not studio[0].outputs.mesh.exists()
 

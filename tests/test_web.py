@@ -10,6 +10,7 @@ import time
 import numpy as np
 import pytest
 
+from chromium import start_chromium
 from conftest import shared_path
 
 LIMIT_CM = 0.3  # 3 mm on the built-in head (cm)
@@ -18,14 +19,7 @@ SIZE = (640, 480)
 
 @pytest.fixture(scope="module")
 def browser():
-    from fapplayer.web.headless import BrowserError, Chromium, find_chromium
-
-    if find_chromium() is None:
-        pytest.skip("Chromium is not installed (Debian: apt-get install chromium; `make setup` installs it)")
-    try:
-        chromium = Chromium(SIZE)
-    except BrowserError as exc:
-        pytest.skip(f"Chromium does not start here: {exc}")
+    chromium = start_chromium(SIZE)
     yield chromium
     chromium.close()
 
