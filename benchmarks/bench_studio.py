@@ -101,7 +101,8 @@ def main() -> int:
                             p[1] += 0.4;
                             let t = performance.now(); preview.update(); out.update += performance.now() - t;
                             t = performance.now(); panels.front.draw(); out.markers += performance.now() - t;
-                            t = performance.now(); preview.draw(); g.readPixels(0, 0, 1, 1, g.RGBA, g.UNSIGNED_BYTE, px);
+                            t = performance.now(); preview.draw();
+                            g.readPixels(0, 0, 1, 1, g.RGBA, g.UNSIGNED_BYTE, px);
                             out.draw += performance.now() - t;
                         }
                         for (const key in out) out[key] /= n;

@@ -63,7 +63,8 @@ def test_serves_the_page_the_session_the_photos_and_the_head(studio):
     status, data = request(server, "GET", "/session.json")
     info = json.loads(data)
     assert status == 200 and set(info["photos"]) == {"front", "side"}
-    assert info["photos"]["front"]["width"] == 640 and info["points"]["front"].keys() == session.photos["front"].points.points.keys()
+    assert info["photos"]["front"]["width"] == 640
+    assert info["points"]["front"].keys() == session.photos["front"].points.points.keys()
     assert info["outputs"]["points"]["side"].endswith("me.side.json") and info["outputs"]["fdp"].endswith("me.fdp.json")
     assert request(server, "GET", "/photo/front.jpg")[1][:3] == b"\xff\xd8\xff"
     mask = Image.open(io.BytesIO(request(server, "GET", "/mask/side.png")[1]))
@@ -76,7 +77,8 @@ def test_serves_the_page_the_session_the_photos_and_the_head(studio):
 
 
 @pytest.mark.parametrize("path", ["/photo/../studio.py", "/photo/top.jpg", "/mask/front.jpg", "/texture/skin.png",
-                                  "/texture/../../x.png", "/saved.glb", "/static/../studio.py", "/me.glb", "/front.png"])
+                                  "/texture/../../x.png", "/saved.glb", "/static/../studio.py", "/me.glb",
+                                  "/front.png"])
 def test_serves_nothing_else(studio, path):
     # the photos are served re-encoded by view, never by name; the saved mesh only once saved
     assert request(studio[1], "GET", path)[0] == 404
@@ -123,7 +125,8 @@ def test_a_fits_preview_is_the_fit(studio):
     np.testing.assert_allclose(arrays["positions"], vertices, atol=1e-4)
     np.testing.assert_allclose(arrays["front_pixels"], fitted.pair.front(vertices), atol=1e-3)
     np.testing.assert_allclose(arrays["side_pixels"], fitted.pair.side(vertices), atol=1e-3)
-    assert header["points"]["front"]["9.3"] == points["front"]["9.3"] and set(header["controls"]) == set(fitted.measured)
+    assert header["points"]["front"]["9.3"] == points["front"]["9.3"]
+    assert set(header["controls"]) == set(fitted.measured)
     # a control's influence is 1 on its own vertex (and each vertex's weights are at most 1 in all)
     start, rows, weights = arrays["influence_start"], arrays["influence_rows"], arrays["influence_weights"]
     nose = header["controls"]["9.3"]

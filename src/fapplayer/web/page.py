@@ -96,8 +96,8 @@ def served_page(*, audio: bool) -> str:
 
 def studio_page() -> str:
     """The personalisation page `fapplayer fit --interactive` serves (studio.html, studio.js, the same three.js)."""
-    return _fill(SERVED_IMPORTS, {"session": "session.json"}, '<script type="module" src="./static/studio.js"></script>',
-                 template="studio.html")
+    return _fill(SERVED_IMPORTS, {"session": "session.json"},
+                 '<script type="module" src="./static/studio.js"></script>', template="studio.html")
 
 
 def self_contained_page(glb: bytes, audio: bytes | None = None, audio_type: str = "audio/wav") -> str:

@@ -180,8 +180,9 @@ class ViewServer(LocalServer):
             return None
         name = os.path.basename(query.get("name", ["dropped.fap"])[0]) or "dropped.fap"
         if not 0 <= length <= MAX_STREAM_BYTES:
+            limit = MAX_STREAM_BYTES // 2**20
             return refusal(HTTPStatus.REQUEST_ENTITY_TOO_LARGE,
-                           f"error: {name}: {length} bytes is more than a .fap stream of {MAX_STREAM_BYTES // 2**20} MB")
+                           f"error: {name}: {length} bytes is more than a .fap stream of {limit} MB")
         return Reply(HTTPStatus.OK, self.viewer.read_posted(read(), name), TYPES[".glb"])
 
 

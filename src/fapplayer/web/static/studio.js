@@ -88,7 +88,8 @@ function describeFit() {
   const h = fit.header;
   const measured = Object.keys(h.measured).length;
   const unsaved = pointsKey(state.points) !== state.savedKey;
-  setStatus(`fitted ${measured} points in ${h.seconds.toFixed(1)} s` + (h.from_prior.length ? `, ${h.from_prior.length} from the identity prior` : '')
+  const prior = h.from_prior.length ? `, ${h.from_prior.length} from the identity prior` : '';
+  setStatus(`fitted ${measured} points in ${h.seconds.toFixed(1)} s${prior}`
     + (unsaved ? ' - not saved' : ' - saved'));
   warningLine.textContent = h.warnings.length ? `warning: ${h.warnings.join(' | ')}` : '';
   warningLine.title = h.warnings.join('\n');
@@ -112,7 +113,8 @@ class PhotoPanel {
     this.element.dataset.view = view;
     container.appendChild(this.element);
     this.svg = svg('svg', { 'aria-label': `${view} photo` }, this.element);
-    this.image = svg('image', { href: photo.image, x: 0, y: 0, width: photo.width, height: photo.height, preserveAspectRatio: 'none' }, this.svg);
+    this.image = svg('image', { href: photo.image, x: 0, y: 0, width: photo.width, height: photo.height,
+      preserveAspectRatio: 'none' }, this.svg);
     this.misses = svg('g', {}, this.svg);
     this.priors = svg('g', {}, this.svg);
     this.ghosts = svg('g', {}, this.svg);
@@ -200,7 +202,8 @@ class PhotoPanel {
       g.classList.toggle('changed', !was || Math.hypot(was[0] - u, was[1] - v) > 0.005);
       g.classList.toggle('low', ['C', 'rough'].includes(confidence[id]));
       g.classList.toggle('selected', !!state.selected && state.selected.view === this.view && state.selected.id === id);
-      g.classList.toggle('crowded', entries.some(([other, [ou, ov]]) => other !== id && Math.abs(ou - u) < room && Math.abs(ov - v) < 0.6 * room));
+      g.classList.toggle('crowded', entries.some(([other, [ou, ov]]) => other !== id
+        && Math.abs(ou - u) < room && Math.abs(ov - v) < 0.6 * room));
     }
     this.drawHead(k);
     this.caption.textContent = `${this.view}: ${this.photo.name}, ${Object.keys(points).length} points`
@@ -320,7 +323,8 @@ function showHover(view, id) {
   const p = state.points[view][id];
   const where = p ? ` at (${p[0].toFixed(1)}, ${p[1].toFixed(1)})` : ' (where the fit put it: drag it to measure it here)';
   const from = state.fit && state.fit.header.measured[id] ? `, measured on ${state.fit.header.measured[id]}` : '';
-  hoverLine.textContent = `${view} photo: ${id} ${meaning}${where}` + (confidence ? `, found with confidence ${confidence}` : '') + from;
+  const found = confidence ? `, found with confidence ${confidence}` : '';
+  hoverLine.textContent = `${view} photo: ${id} ${meaning}${where}${found}${from}`;
 }
 
 // Something moved: the head follows now, the photos redraw.
@@ -392,6 +396,11 @@ void main() {
   gl_FragColor = vec4(clamp(colour * light, 0.0, 1.0), 1.0);
 }`;
 
+function material(uniforms, defines) {
+  return new THREE.ShaderMaterial({ uniforms, defines, vertexShader: VERTEX, fragmentShader: FRAGMENT,
+    side: THREE.DoubleSide });
+}
+
 function loadTexture(url) {
   return new Promise((resolve, reject) => new THREE.TextureLoader().load(url, (t) => {
     t.colorSpace = THREE.NoColorSpace;
@@ -457,7 +466,7 @@ class Preview {
       if (source.map) { source.map.colorSpace = THREE.NoColorSpace; source.map.needsUpdate = true; }
       const uniforms = { ...this.parts[0].mesh.material.uniforms, photo: { value: 0 }, ownMap: { value: source.map || null },
         color: { value: new THREE.Vector4(source.color.r, source.color.g, source.color.b, source.opacity) } };
-      const mesh = new THREE.Mesh(geometry, new THREE.ShaderMaterial({ uniforms, defines, vertexShader: VERTEX, fragmentShader: FRAGMENT, side: THREE.DoubleSide }));
+      const mesh = new THREE.Mesh(geometry, material(uniforms, defines));
       mesh.frustumCulled = false;
       group.add(mesh);
     });
@@ -484,8 +493,11 @@ class Preview {
     const photos = session.photos;
     const [frontMap, frontMask] = await Promise.all([loadTexture(photos.front.image), loadTexture(photos.front.mask)]);
     let sideMap = frontMap, sideMask = frontMask;
-    if (photos.side) [sideMap, sideMask] = await Promise.all([loadTexture(photos.side.image), loadTexture(photos.side.mask)]);
-    this.size = { front: [photos.front.width, photos.front.height], side: photos.side ? [photos.side.width, photos.side.height] : [1, 1] };
+    if (photos.side) {
+      [sideMap, sideMask] = await Promise.all([loadTexture(photos.side.image), loadTexture(photos.side.mask)]);
+    }
+    const size = (photo) => (photo ? [photo.width, photo.height] : [1, 1]);
+    this.size = { front: size(photos.front), side: size(photos.side) };
     this.gain = new THREE.Vector3(1, 1, 1);
     this.light = new THREE.Vector3(-0.35, 0.45, 0.82).normalize();
     for (const info of header.parts) {
@@ -503,20 +515,22 @@ class Preview {
       geometry.setIndex(new THREE.BufferAttribute(new Uint32Array(renderFaces), 1));
       const defines = {};
       const uniforms = {
-        frontMap: { value: frontMap }, frontMask: { value: frontMask }, sideMap: { value: sideMap }, sideMask: { value: sideMask },
+        frontMap: { value: frontMap }, frontMask: { value: frontMask },
+        sideMap: { value: sideMap }, sideMask: { value: sideMask },
         ownMap: { value: null }, photo: { value: info.photo ? 1 : 0 }, hasSide: { value: photos.side ? 1 : 0 },
-        color: { value: new THREE.Vector4(...info.color) }, gain: { value: this.gain }, lightDirection: { value: this.light },
+        color: { value: new THREE.Vector4(...info.color) }, gain: { value: this.gain },
+        lightDirection: { value: this.light },
       };
       if (info.texture && uv) {
         uniforms.ownMap.value = await loadTexture(info.texture);
         defines.USE_OWN_MAP = '';
       }
-      const material = new THREE.ShaderMaterial({ uniforms, defines, vertexShader: VERTEX, fragmentShader: FRAGMENT, side: THREE.DoubleSide });
-      const mesh = new THREE.Mesh(geometry, material);
+      const mesh = new THREE.Mesh(geometry, material(uniforms, defines));
       mesh.name = info.name;
       mesh.frustumCulled = false;
       this.live.add(mesh);
-      this.parts.push({ info, mesh, faces, index, offset: info.offset, count: info.vertices, normals: new Float32Array(3 * info.vertices) });
+      this.parts.push({ info, mesh, faces, index, offset: info.offset, count: info.vertices,
+        normals: new Float32Array(3 * info.vertices) });
     }
     this.positions = new Float32Array(3 * this.n);
     this.pixels = { front: new Float32Array(2 * this.n), side: new Float32Array(2 * this.n) };
@@ -590,7 +604,9 @@ class Preview {
       const ux = p[b] - p[a], uy = p[b + 1] - p[a + 1], uz = p[b + 2] - p[a + 2];
       const vx = p[c] - p[a], vy = p[c + 1] - p[a + 1], vz = p[c + 2] - p[a + 2];
       const nx = uy * vz - uz * vy, ny = uz * vx - ux * vz, nz = ux * vy - uy * vx;
-      for (const q of [faces[t], faces[t + 1], faces[t + 2]]) { normals[3 * q] += nx; normals[3 * q + 1] += ny; normals[3 * q + 2] += nz; }
+      for (const q of [faces[t], faces[t + 1], faces[t + 2]]) {
+        normals[3 * q] += nx; normals[3 * q + 1] += ny; normals[3 * q + 2] += nz;
+      }
     }
     const g = mesh.geometry;
     const pos = g.attributes.position.array, nor = g.attributes.normal.array;
@@ -696,7 +712,7 @@ class Preview {
   }
 
   resize() {
-    const [w, h] = fixedSize ? [this.container.clientWidth, this.container.clientHeight] : [this.container.clientWidth, this.container.clientHeight];
+    const [w, h] = [this.container.clientWidth, this.container.clientHeight];
     this.renderer.setSize(w, h);
     this.width = w; this.height = h;
     VIEWS3D.forEach((view, i) => {
@@ -782,7 +798,8 @@ async function save() {
     state.savedKey = key;
     state.saving = false;
     describeFit();
-    setStatus(`saved ${result.written.join(', ')} (${result.seconds.toFixed(1)} s)` + (key === pointsKey(state.points) ? '' : ' - changed since'));
+    const since = key === pointsKey(state.points) ? '' : ' - changed since';
+    setStatus(`saved ${result.written.join(', ')} (${result.seconds.toFixed(1)} s)${since}`);
     if (result.glb && key === pointsKey(state.points)) await preview.showSaved(`${result.glb}?${Date.now()}`);
     return result;
   } catch (err) {
@@ -814,9 +831,11 @@ function reset() {
 saveButton.addEventListener('click', () => save().catch(() => {}));
 undoButton.addEventListener('click', undo);
 document.getElementById('reset').addEventListener('click', reset);
-document.getElementById('shown').addEventListener('click', () => preview.showing(preview.mode === 'saved' ? 'preview' : 'saved'));
-document.getElementById('labels').addEventListener('change', (e) => document.body.classList.toggle('nolabels', !e.target.checked));
-document.getElementById('prior').addEventListener('change', (e) => document.body.classList.toggle('noprior', !e.target.checked));
+document.getElementById('shown').addEventListener('click',
+  () => preview.showing(preview.mode === 'saved' ? 'preview' : 'saved'));
+for (const [id, hidden] of [['labels', 'nolabels'], ['prior', 'noprior']]) {
+  document.getElementById(id).addEventListener('change', (e) => document.body.classList.toggle(hidden, !e.target.checked));
+}
 document.body.classList.add('noprior');
 
 let nudged = null;
@@ -845,7 +864,10 @@ window.addEventListener('keydown', (e) => {
   nudged = setTimeout(() => { nudged = null; requestFit(); }, 600); // one fit for a run of nudges
 });
 window.addEventListener('beforeunload', (e) => {
-  if (state.session && pointsKey(state.points) !== state.savedKey && state.history.length) { e.preventDefault(); e.returnValue = ''; }
+  if (state.session && pointsKey(state.points) !== state.savedKey && state.history.length) {
+    e.preventDefault();
+    e.returnValue = '';
+  }
 });
 window.addEventListener('resize', () => {
   preview.resize();
@@ -864,7 +886,8 @@ async function start() {
   state.points = copyPoints(session.points);
   state.savedKey = null;
   document.getElementById('title').textContent = `fapplayer fit - ${session.outputs.mesh}`;
-  saveButton.title = `write ${[session.outputs.mesh, session.outputs.fdp, ...Object.values(session.outputs.points)].join(', ')} (Ctrl+S)`;
+  const outputs = [session.outputs.mesh, session.outputs.fdp, ...Object.values(session.outputs.points)];
+  saveButton.title = `write ${outputs.join(', ')} (Ctrl+S)`;
   const photos = document.getElementById('photos');
   for (const view of state.views) panels[view] = new PhotoPanel(view, session.photos[view], photos);
   for (const panel of Object.values(panels)) panel.home();
@@ -888,7 +911,8 @@ window.studio = {
   client: (view, u, v) => panels[view].toClient(u, v),
   // Resolves when no fit is on its way (the head shown is the fit of the points shown).
   settled: () => (state.posted === 0 ? Promise.resolve() : new Promise((r) => fitWaiters.push(r))),
-  fitted: () => state.fit && { generation: state.fit.header.generation, points: state.fit.header.points, measured: state.fit.header.measured },
+  fitted: () => state.fit && { generation: state.fit.header.generation, points: state.fit.header.points,
+    measured: state.fit.header.measured },
   vertices: (name) => preview.vertices(name),
   featurePoint: (id) => preview.featurePoint(id),
   landed: (view, id) => preview.landed(view, id),
