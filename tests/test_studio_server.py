@@ -212,3 +212,46 @@ def test_interactive_serves_until_ctrl_c(tmp_path):
             proc.wait()
     assert proc.returncode == 0 and err.strip().endswith("stopped"), err
     assert sorted(os.listdir(tmp_path)) == ["front.png", "given.json", "head.fdp.json", "head.glb"]
+
+
+def test_ctrl_c_during_a_save_leaves_whole_files_only(tmp_path):
+    import socket
+    import time
+
+    from fapplayer.face.io import load_face, write_face
+
+    head = _landmark_files(tmp_path)
+    write_face(head, tmp_path / "head.glb")
+    os.rename(tmp_path / "me.front.json", tmp_path / "given.json")
+    env = {**os.environ, "PYTHONPATH": str(PROJECT / "src")}
+    proc = subprocess.Popen([sys.executable, "-m", "fapplayer", "fit", "--interactive", "--no-browser",
+                             "--face", "head.glb", "--front", "front.png", "--front-landmarks", "given.json",
+                             "-o", "me.glb"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+                            cwd=tmp_path)
+    try:
+        proc.stdout.readline()
+        url = next(word for word in proc.stdout.readline().split() if word.startswith("http://"))
+        port = int(url.rstrip("/").rsplit(":", 1)[1])
+        body = json.dumps({"front": json.loads((tmp_path / "given.json").read_text())}).encode()
+        sock = socket.create_connection(("127.0.0.1", port), timeout=60)
+        sock.sendall(f"POST /save HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nContent-Length: {len(body)}\r\n\r\n".encode()
+                     + body)
+        time.sleep(0.5)  # the save under way: fitting, texturing or writing
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=120)
+        answer = sock.recv(65536).decode(errors="replace")
+        sock.close()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 0 and "Traceback" not in err and err.strip().endswith("stopped"), err
+    names = sorted(os.listdir(tmp_path))
+    assert not [n for n in names if ".partial-" in n], names
+    # Either the save ended before the stop (all its files whole), or the stop met it and it
+    # unwound, answering so, before the process ended: nothing of it is left, not even a partial.
+    if answer.startswith("HTTP/1.1 200"):
+        assert load_face(tmp_path / "me.glb", tmp_path / "me.fdp.json").feature_points and "me.front.json" in names
+    else:
+        assert answer.startswith("HTTP/1.1 503") and "error: the server is stopping" in answer, answer
+        assert not [n for n in names if n.startswith("me.")], names

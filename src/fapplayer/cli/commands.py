@@ -266,6 +266,10 @@ def _fit_interactive(args: argparse.Namespace, face, modes, notes: list[str]) ->
         return 0
     finally:
         server.server_close()
+        # A save under way stops at its next file (the stop is remembered) and removes its partial
+        # file; the process must not exit before it has.
+        if not studio.finish():
+            print("warning: a save did not end within 120 s of the stop", file=sys.stderr)
     return 0
 
 

@@ -216,6 +216,8 @@ class Handler(BaseHTTPRequestHandler):
             reply = ask()
         except FapplayerError as exc:
             reply = refusal(HTTPStatus.BAD_REQUEST, f"error: {exc.user_message()}")
+        except KeyboardInterrupt:  # a stop signal the work met again (stopping.raise_if_stopped): it unwound
+            reply = refusal(HTTPStatus.SERVICE_UNAVAILABLE, "error: the server is stopping")
         except Exception as exc:  # a bug of ours: one line for the page, the server keeps serving
             reply = refusal(HTTPStatus.INTERNAL_SERVER_ERROR, f"error: internal error: {type(exc).__name__}: {exc}")
         self._send(reply if reply is not None else refusal(HTTPStatus.NOT_FOUND, "error: not found"))

@@ -161,6 +161,7 @@ class Studio:
         self.name = name
         self.topology = topology(face)
         self.work = threading.Lock()  # one fit or save at a time: the machine's cores are few
+        self.saving = threading.Lock()  # held through a save: a stopping command waits for it (`finish`)
         self.cache: tuple[str, PhotoFit, float] | None = None  # the newest fit: its points' key, it, its time
         self.saved_key: str | None = None
         self.posted_key: str | None = None
@@ -240,6 +241,18 @@ class Studio:
 
     def save(self, points: Mapping[str, Mapping[str, list[float]]]) -> dict:
         """Fit `points`, texture the head from the photos, write every output; what was written."""
+        with self.saving:
+            return self._save(points)
+
+    def finish(self, timeout: float = 120.0) -> bool:
+        """Wait for a save under way to end (written, or unwound by a stop signal with its partial
+        files removed), so that the process never exits halfway through one; False on timeout."""
+        if not self.saving.acquire(timeout=timeout):
+            return False
+        self.saving.release()
+        return True
+
+    def _save(self, points: Mapping[str, Mapping[str, list[float]]]) -> dict:
         from ..face.io import write_face
         from ..files import check_outputs, write_text
         from ..fit.photos import photo_texture
