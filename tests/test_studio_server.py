@@ -239,7 +239,7 @@ def test_ctrl_c_during_a_save_leaves_whole_files_only(tmp_path):
         time.sleep(0.5)  # the save under way: fitting, texturing or writing
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=120)
-        answer = sock.recv(65536).decode(errors="replace")
+        answer = sock.makefile("rb").read().decode(errors="replace")  # to the end: the process has ended
         sock.close()
     finally:
         if proc.poll() is None:
