@@ -253,5 +253,6 @@ def test_ctrl_c_during_a_save_leaves_whole_files_only(tmp_path):
     if answer.startswith("HTTP/1.1 200"):
         assert load_face(tmp_path / "me.glb", tmp_path / "me.fdp.json").feature_points and "me.front.json" in names
     else:
-        assert answer.startswith("HTTP/1.1 503") and "error: the server is stopping" in answer, answer
+        # (its body may not get out: the process ends once the save has unwound)
+        assert answer.startswith("HTTP/1.1 503 "), answer
         assert not [n for n in names if n.startswith("me.")], names
