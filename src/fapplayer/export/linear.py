@@ -54,12 +54,17 @@ CORRECTIVE = 0.003
 ASYMMETRY = 0.0015
 #: Below this a vertex is not moved by a probe.
 STILL = 1.5e-7
-#: A target leaves out the vertices it moves less than this at weight 1 (a micrometre on the
-#: built-in head, far below what shows, and a sixth of the file: DFFD's support is wide and thin
-#: at its edge).
-SPARSE = 1.5e-5
+#: A target leaves out the vertices it moves less than this at weight 1 (10 micrometres on the
+#: built-in head, far below what shows, and a quarter of the targets' bytes: DFFD's support is
+#: wide and thin at its edge). What the dropped rows add up to in a frame is measured with the
+#: rest of its miss, and held to the bound by residual.py.
+SPARSE = 1.5e-4
 #: Tikhonov damping of the per-frame fit, relative to the mean diagonal of the normal matrix.
 DAMPING = 1e-6
+#: Joint weights below this are left out of a vertex's skin (the others renormalised).
+MIN_WEIGHT = 1e-4
+#: glTF's limit: four joints a vertex (JOINTS_0, WEIGHTS_0).
+MAX_INFLUENCES = 4
 #: Roles whose parts move with the head only; "hidden" parts are never drawn and not exported.
 HEAD_ROLES = ("upper_teeth", "other")
 EYE_ROLES = {"left_eye": "l_eye", "right_eye": "r_eye"}
@@ -82,13 +87,16 @@ class Target:
     `side` is +1 or -1 for a target of one sign (a FAP whose two sides move differently, or a
     unidirectional FAP: +1), 0 for one that serves both signs (weight = value / `value`). A
     "corrective" target is what the primary one misses at `value`: 0 up to the primary's value,
-    rising linearly to 1 at its own.
+    rising linearly to 1 at its own. A "residual" target belongs to one stream, not to a FAP
+    (`fap` 0, `value` 0): what the FAP targets miss in some of its frames (residual.py); its
+    `label` says which.
     """
 
     fap: int
     side: float
     kind: str
     value: float
+    label: str = ""
 
 
 def rigid_fit(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -223,21 +231,42 @@ class LinearRig:
 
     def fit(self, parts, time: float = 0.0) -> FrameFit:
         """The joints and weights that reproduce a pose's `parts` best (module docstring)."""
+        return self.fit_and_miss(parts, time)[0]
+
+    def fit_and_miss(self, parts, time: float = 0.0) -> tuple[FrameFit, np.ndarray]:
+        """The fit of a pose's `parts` and what its morphs miss, (n, 3) in the rest frame: the
+        morph a vertex would need on top of the weighted targets to land on the pose. A vertex
+        is played at most that far from the pose (skinning blends rotations with weights
+        summing to 1, which never lengthens a vector)."""
         y = self.stacked(parts)
         joints = self.joint_matrices(y)
         residual = (self.unskin(y, joints) - self.rest).ravel()
         if not self.n_targets:
-            return FrameFit(joints, np.zeros(0), time)
+            return FrameFit(joints, np.zeros(0), time), residual.reshape(-1, 3)
         from scipy.linalg import cho_solve
 
         if self.normal_factor is None:
             self.prepare()
-        return FrameFit(joints, cho_solve(self.normal_factor, self.targets.T @ residual), time)
+        weights = cho_solve(self.normal_factor, self.targets.T @ residual)
+        return FrameFit(joints, weights, time), (residual - self.targets @ weights).reshape(-1, 3)
 
     def fits(self, stream) -> Iterator[FrameFit]:
         """One FrameFit per frame of `stream` (the Animator's held values, fill options, FAP 1/2)."""
+        for fit, _ in self.fits_and_misses(stream):
+            yield fit
+
+    def fits_and_misses(self, stream) -> Iterator[tuple[FrameFit, np.ndarray]]:
+        """`fit_and_miss` of every frame of `stream`."""
         for pose in self.animator.frames(stream):
-            yield self.fit(pose.parts, pose.time or 0.0)
+            yield self.fit_and_miss(pose.parts, pose.time or 0.0)
+
+    def with_targets(self, columns: sp.spmatrix, targets: list[Target]) -> LinearRig:
+        """This rig with more targets after its own (a stream's: residual.py); the rest is shared."""
+        from dataclasses import replace
+
+        return replace(self, targets=sp.hstack([self.targets, columns], format="csc"),
+                       target_list=self.target_list + list(targets), normal_factor=None,
+                       warnings=list(self.warnings))
 
     def prepare(self) -> None:
         """Factor the normal equations of the fit (once per rig; damped, so near-twin targets such
@@ -247,6 +276,29 @@ class LinearRig:
         g = (self.targets.T @ self.targets).toarray()
         g[np.diag_indices_from(g)] += DAMPING * float(np.mean(np.diag(g)))
         self.normal_factor = cho_factor(g)
+
+
+def skin_influences(skin: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """JOINTS_0 (uint8) and WEIGHTS_0 (normalized uint16, summing to 65535) of skin rows (n, 8)."""
+    w = np.where(skin >= MIN_WEIGHT, skin, 0.0)
+    order = np.argsort(-w, axis=1, kind="stable")[:, :MAX_INFLUENCES]
+    top = np.take_along_axis(w, order, axis=1)
+    if np.any(np.count_nonzero(w, axis=1) > MAX_INFLUENCES):
+        raise ValueError("a vertex has more than four joints")
+    top = top / top.sum(axis=1, keepdims=True)
+    # Unused slots point at joint 0 with weight 0. Weights as normalized uint16 (a step of
+    # 1.5e-5: 1.5 um at 10 cm from a joint turned by a radian), rounded sums fixed on the largest.
+    joints = np.where(top > 0, order, 0).astype(np.uint8)
+    q = np.round(top * 65535.0).astype(np.int64)
+    q[:, 0] += 65535 - q.sum(axis=1)
+    return joints, q.astype(np.uint16)
+
+
+def skin_from_influences(joints: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """(n, 8) skin rows of JOINTS_0 and WEIGHTS_0 (the weights a glTF player blends with)."""
+    skin = np.zeros((len(joints), len(JOINTS)))
+    np.add.at(skin, (np.arange(len(joints))[:, None], joints.astype(np.int64)), weights / 65535.0)
+    return skin
 
 
 def exported_parts(animator: Animator) -> list[str]:
@@ -284,6 +336,9 @@ def build_linear_rig(animator: Animator, faps: Iterable[int] | None = None) -> L
 
     neutral = rig.stacked(animator.pose(np.zeros(len(FAPS))).parts)
     _assign_skin(rig, neutral)
+    # The skin as the file stores it (four joints, uint16 weights), so that the fit and the
+    # residual check see the weights a player blends with.
+    rig.skin = skin_from_influences(*skin_influences(rig.skin))
     _build_targets(rig, neutral, faps)
     rig.prepare()
     return rig
