@@ -42,8 +42,18 @@ def _report_stop(signum: int) -> int:
 
 #: Seconds from a stop signal to the end of the process, however busy its main thread is (stopping.py).
 STOP_DEADLINE = 0.8
-#: A batch stops its workers (each ends at once) and writes its report first.
-STOP_DEADLINES = {"batch": 5.0}
+#: A batch stops its workers (each ends at once) and writes its report first; the page of
+#: `fit --interactive`, which Ctrl-C ends, lets a save under way unwind (its partial files removed).
+STOP_DEADLINES = {"batch": 5.0, "fit --interactive": 10.0}
+
+
+def _stop_deadline(argv: Sequence[str]) -> float:
+    from .parser import command_of
+
+    command = command_of(argv)
+    if command == "fit" and "--interactive" in argv:
+        command = "fit --interactive"
+    return STOP_DEADLINES.get(command, STOP_DEADLINE)
 
 
 def _quiet_stops(info) -> None:
@@ -80,7 +90,7 @@ def _main(argv: Sequence[str] | None, program: bool) -> int:
     argv = join_number_lists(sys.argv[1:] if argv is None else list(argv))
     if program:
         sys.unraisablehook = _quiet_stops
-    deadline = STOP_DEADLINES.get(command_of(argv), STOP_DEADLINE) if program else None
+    deadline = _stop_deadline(argv) if program else None
     _stop_said.clear()
     with watch(deadline=deadline, report=_report_stop):
         try:

@@ -13,6 +13,10 @@ from ..errors import FaceFormatError, FapplayerError
 from ..options import check_fps, parse_color, parse_size, parse_values
 from .args import batch_items, face_from_args, face_inputs, loaded_face_inputs, parse_expression
 
+#: Seconds a save of the `fit --interactive` page may take to unwind after Ctrl-C (within the
+#: command's stop deadline, cli.STOP_DEADLINES): its partial files go before the process ends.
+SAVE_UNWIND = 8.0
+
 
 def info(args: argparse.Namespace) -> int:
     """fapplayer info STREAM [--json]."""
@@ -158,7 +162,8 @@ def fit(args: argparse.Namespace) -> int:
     from ..face.io import load_face, write_face
     from ..face.io.export import face_files
     from ..files import check_outputs, write_text
-    from ..fit import fit_person, photos, read_targets
+    from ..fit import fit_person, read_targets
+    from ..fit.personalise import read_photo
     from ..heads import default_face
 
     if args.side and not args.front:
@@ -173,9 +178,10 @@ def fit(args: argparse.Namespace) -> int:
     # The points found on a photo are written beside the output, to be corrected and given back
     # with --front-landmarks / --side-landmarks; points given that way are not written again.
     found_files = {}
-    if args.front and not args.front_landmarks:
+    # The page saves both photos' points, moved or not (so --X-landmarks must not name them).
+    if args.front and (args.interactive or not args.front_landmarks):
         found_files["the front photo's points"] = Path(f"{stem}.front.json")
-    if args.side and not args.side_landmarks:
+    if args.side and (args.interactive or not args.side_landmarks):
         found_files["the side photo's points"] = Path(f"{stem}.side.json")
     outputs = {("-o" if what == "the mesh" else "--fdp-out" if what == "the FDP" else what): path
                for what, path in face_files(args.output, args.fdp_out).items()}
@@ -191,6 +197,9 @@ def fit(args: argparse.Namespace) -> int:
         raise FapplayerError("--side needs --front: the front photo gives x and y, the side only adds depth")
     if args.targets is not None and args.front is not None:
         raise FapplayerError("give either TARGETS.json or --front PHOTO (and --side PHOTO), not both")
+    if args.interactive and args.targets is not None:
+        raise FapplayerError("--interactive adjusts points on photos: give --front PHOTO (and --side PHOTO), "
+                             "not TARGETS.json")
     face = load_face(args.face, args.fdp) if args.face else default_face()
     check_outputs({**outputs, **found_files}, loaded_face_inputs(face))
     notes = list(face.warnings)
@@ -210,19 +219,23 @@ def fit(args: argparse.Namespace) -> int:
         fitted = fit.face
         notes += fitted.warnings
         summary = f"fitted {len(targets)} feature points of {face.name!r}"
+    elif args.interactive:
+        return _fit_interactive(args, face, modes, notes)
     else:
-        front_image = photos.read_photo(args.front)
-        side_image = photos.read_photo(args.side) if args.side else None
-        front, side, facing, front_mask, side_mask = _photo_points(args, front_image, side_image, notes)
-        result = photos.fit_photos(face, front.points, side.points if side else None, modes=modes, facing=facing)
+        from ..fit.personalise import find_points, personalise, read_points
+
+        photos = find_points(read_photo(args.front), read_photo(args.side) if args.side else None,
+                             front_path=args.front, side_path=args.side,
+                             front_given=read_points(args.front_landmarks) if args.front_landmarks else None,
+                             side_given=read_points(args.side_landmarks) if args.side_landmarks else None)
+        result = personalise(photos, face=face if args.face else None, modes=modes,
+                             identity=not args.no_identity, head_outline=args.head_outline)
         notes += result.warnings
-        fitted = photos.photo_texture(result.face, result.pair, front_image, side_image,
-                                      front_mask=front_mask, side_mask=side_mask)
+        fitted = result.face
         for what, path in found_files.items():
-            points = front if "front" in what else side
-            write_text(path, json.dumps(points.as_json(), indent=1) + "\n")
-        _print_found(front, side, result, found_files)
-        summary = f"fitted {len(result.measured)} feature points of {face.name!r} from photos"
+            write_text(path, json.dumps(result.points_json("front" if "front" in what else "side"), indent=1) + "\n")
+        _print_found(photos.front, photos.side, result.fit, found_files)
+        summary = f"fitted {len(result.fit.measured)} feature points of {face.name!r} from photos"
     mesh, fdp = write_face(fitted, args.output, args.fdp_out)
     for note in dict.fromkeys(notes):
         print(f"warning: {note}", file=sys.stderr)
@@ -231,37 +244,52 @@ def fit(args: argparse.Namespace) -> int:
     return 0
 
 
-def _photo_points(args: argparse.Namespace, front_image, side_image, notes: list[str]):
-    """The points on the photos: read from the landmark files given, else found (the photos extra)."""
-    from ..fit import photos
-    from ..fit.landmarks import PhotoPoints
+def _fit_interactive(args: argparse.Namespace, face, modes, notes: list[str]) -> int:
+    """fapplayer fit --interactive: the points found (or given) shown on a page to adjust; Save writes."""
+    import signal
+    from pathlib import Path
 
-    front_mask = side_mask = None
-    if args.front_landmarks:
-        front = PhotoPoints(photos.read_landmarks(args.front_landmarks), score=1.0)
-        front.confidence = {k: "given" for k in front.points}
-    else:
-        from ..fit.landmarks import front_points
-        front, mesh = front_points(front_image, args.front)
-        front_mask = photos.hull_mask(mesh.points[:468, :2], front_image.size[::-1])
-        notes += front.warnings
-    side, facing = None, None
-    if side_image is not None:
-        if args.side_landmarks:
-            side = PhotoPoints(photos.read_landmarks(args.side_landmarks), score=1.0)
-            side.confidence = {k: "given" for k in side.points}
-        else:
-            from ..fit.landmarks import LandmarkerMissing, refuse_front_face
-            from ..fit.profile import side_points
-            try:
-                refuse_front_face(side_image, args.side)
-            except LandmarkerMissing:
-                pass  # the profile's own points need no model; only this check does
-            side, facing = side_points(side_image, args.side)
-            notes += side.warnings
-        from ..fit.profile import silhouette
-        side_mask = silhouette(side_image)
-    return front, side, facing, front_mask, side_mask
+    from ..fit.personalise import find_points, read_photo, read_points
+    from ..web.studio import Outputs, Studio, StudioServer
+
+    photos = find_points(read_photo(args.front), read_photo(args.side) if args.side else None,
+                         front_path=args.front, side_path=args.side,
+                         front_given=read_points(args.front_landmarks) if args.front_landmarks else None,
+                         side_given=read_points(args.side_landmarks) if args.side_landmarks else None)
+    notes += photos.warnings
+    outputs = Outputs.beside(args.output, args.fdp_out, ["front", "side"] if photos.side is not None else ["front"])
+    studio = Studio(face, photos, {"front": Path(args.front), "side": args.side and Path(args.side)}, outputs,
+                    modes=modes, head_outline=args.head_outline)
+    _print_found(photos.front, photos.side, None, {})
+    for note in dict.fromkeys(notes):
+        print(f"warning: {note}", file=sys.stderr)
+    try:
+        server = StudioServer(studio, args.port)
+    except OSError as exc:
+        raise FapplayerError(f"cannot listen on 127.0.0.1:{args.port}: {exc.strerror or exc}") from None
+    studio.on_save = lambda result: print(f"saved: wrote {', '.join(result['written'])}", flush=True)
+    print(f"fapplayer fit --interactive: {server.url} (Save writes {outputs.mesh}; Ctrl-C stops it)", flush=True)
+    if not args.no_browser:
+        import webbrowser
+
+        webbrowser.open(server.url)
+    try:
+        server.serve_forever()
+    except KeyboardInterrupt as exc:  # Ctrl-C is how the page's server ends; other stop signals report as usual
+        if getattr(exc, "signum", signal.SIGINT) != signal.SIGINT:
+            raise
+        if studio.unsaved():
+            print("warning: the points were changed on the page since the last save and are not written",
+                  file=sys.stderr)
+        print("fapplayer fit --interactive: stopped", file=sys.stderr)
+        return 0
+    finally:
+        server.server_close()
+        # A save under way stops at its next file (the stop is remembered) and removes its partial
+        # file; the process must not exit before it has.
+        if not studio.finish(timeout=SAVE_UNWIND):
+            print(f"warning: a save did not end within {SAVE_UNWIND:.0f} s of the stop", file=sys.stderr)
+    return 0
 
 
 def _print_found(front, side, result, written: dict) -> None:
@@ -275,7 +303,7 @@ def _print_found(front, side, result, written: dict) -> None:
     if side is not None:
         origin = "found" if "given" not in side.confidence.values() else "given"
         print(f"side photo: {len(side.points)} points {origin} on the profile: {listing(side)}")
-    if result.from_prior:
+    if result is not None and result.from_prior:
         print(f"from the identity prior ({len(result.from_prior)}): {', '.join(sorted(result.from_prior, key=_fp_order))}")
     for what, path in written.items():
         print(f"wrote {what} to {path} (correct them and give them back with "

@@ -20,7 +20,8 @@ MAX_JSON_BYTES = 256 << 20
 _KEYS = {"format", "version", "name", "mesh", "axes", "fapu", "roles", "feature_points", "regions"}
 
 
-def _read_json(path: Path, what: str):
+def read_json(path: Path, what: str):
+    """The parsed JSON of an input file (bounded read), or one FaceFormatError line naming `what`."""
     data = read_input(path, FaceFormatError, f"a {what} file (JSON)", limit=MAX_JSON_BYTES)
     try:
         return json.loads(data.decode("utf-8"))
@@ -95,7 +96,7 @@ def _entry(fp_id: str, value, path) -> FdpEntry:
 def read_fdp_json(path: str | Path) -> FdpSpec:
     """Read a JSON FDP file (errors name the file and the item)."""
     path = Path(path)
-    doc = _read_json(path, "FDP")
+    doc = read_json(path, "FDP")
     if not isinstance(doc, dict):
         raise FaceFormatError("expected a JSON object at the top", path)
     if doc.get("format", FORMAT) != FORMAT:
@@ -140,7 +141,7 @@ def read_point_json(path: str | Path, dims: int, *, what: str, key: str) -> dict
     from ...mpeg4 import FEATURE_POINTS
 
     path = Path(path)
-    doc = _read_json(path, what)
+    doc = read_json(path, what)
     if isinstance(doc, dict) and isinstance(doc.get(key), dict):
         doc = doc[key]
     shape = "[" + ", ".join("xyz"[:dims] if dims == 3 else "uv") + "]"
