@@ -41,21 +41,26 @@ def pattern_number(pattern: str, name: str) -> int | None:
     return k if pattern % k == name else None
 
 
-def _same_file(a: Path, b: Path) -> bool:
-    """One file under two names: the same path, a symbolic link to it, or a hard link."""
+def file_identity(path: str | os.PathLike) -> str:
+    """One string for every name of one file: its device and inode when it exists (symbolic and
+    hard links alike), else the path with its links resolved."""
     try:
-        if os.path.samefile(a, b):
-            return True
-    except OSError:  # one of them does not exist (yet)
-        pass
-    return os.path.realpath(a) == os.path.realpath(b)
+        st = os.stat(path)
+        return f"inode:{st.st_dev}:{st.st_ino}"
+    except OSError:  # not there (yet), or not reachable
+        return "path:" + os.path.realpath(path)
+
+
+def same_file(a: str | os.PathLike, b: str | os.PathLike) -> bool:
+    """One file under two names: the same path, a symbolic link to it, or a hard link."""
+    return file_identity(a) == file_identity(b) or os.path.realpath(a) == os.path.realpath(b)
 
 
 def _covers(output: Path, other: Path) -> bool:
     """Whether writing `output` (a path or a %d pattern) writes the file `other`."""
     if is_pattern(output):
-        return _same_file(output.parent, other.parent) and pattern_number(output.name, other.name) is not None
-    return _same_file(output, other)
+        return same_file(output.parent, other.parent) and pattern_number(output.name, other.name) is not None
+    return same_file(output, other)
 
 
 def check_outputs(outputs: Mapping[str, str | os.PathLike | None],

@@ -45,16 +45,22 @@ def welded_graph(points: np.ndarray, edges: np.ndarray):
     return g, weld
 
 
+def graph_components(graph) -> np.ndarray:
+    """(n,) the connected piece each node of an undirected sparse graph (n, n) belongs to, numbered from 0."""
+    from scipy.sparse.csgraph import connected_components
+
+    return connected_components(graph, directed=False)[1]
+
+
 def components(faces: np.ndarray, n: int) -> np.ndarray:
     """(n,) the connected piece of the mesh each of its n vertices belongs to (a vertex in no
     triangle is a piece of its own)."""
     from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
 
     f = np.asarray(faces)
     # Two edges a triangle suffice to connect its three corners.
     e = np.concatenate([f[:, [0, 1]], f[:, [1, 2]]])
-    return connected_components(coo_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(n, n)), directed=False)[1]
+    return graph_components(coo_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(n, n)))
 
 
 def boundary_vertices(faces: np.ndarray) -> np.ndarray:

@@ -59,7 +59,7 @@ import numpy as np
 
 from ..face import FaceModel
 from ..geometry import smoothstep
-from ..meshgraph import triangle_edges, welded_graph
+from ..meshgraph import graph_components, triangle_edges, welded_graph
 
 HINGE_UP = 0.55  # share of the ear's front root (10.7 -> 10.9) at which the condyle sits
 HINGE_FORWARD = 0.15  # ES0 in front of the ear's root
@@ -143,12 +143,11 @@ def harmonic(graph, fixed: np.ndarray, values: np.ndarray) -> np.ndarray:
     """The harmonic function on the graph taking `values` at the `fixed` nodes (bool mask);
     0 on pieces of the graph that hold no fixed node."""
     from scipy.sparse import diags
-    from scipy.sparse.csgraph import connected_components
     from scipy.sparse.linalg import spsolve
 
     n = graph.shape[0]
     out = np.zeros(n)
-    _, label = connected_components(graph, directed=False)
+    label = graph_components(graph)
     anchored = np.zeros(label.max() + 1 if n else 0, bool)
     anchored[label[fixed]] = True
     free = np.flatnonzero(~fixed & anchored[label])

@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..errors import FapplayerError, read_input
+from ..files import file_identity
 from ..options import DEFAULT_BACKGROUND
 
 STREAM_SUFFIX = ".fap"
@@ -259,12 +260,12 @@ def check_items(items: list[BatchItem], outdir: Path, extra_inputs: list[Path] =
     for item in items:
         for p in (item.stream, item.audio, item.face, item.fdp, item.manifest):
             if p is not None:
-                inputs[_identity(p)] = str(p)
+                inputs[file_identity(p)] = str(p)
     for p in extra_inputs:
-        inputs[_identity(p)] = str(p)
+        inputs[file_identity(p)] = str(p)
     seen: dict[str, BatchItem] = {}
     for item in items:
-        key = _identity(item.output)
+        key = file_identity(item.output)
         if key in inputs:
             raise FapplayerError(f"output would overwrite the input {inputs[key]}", item.output)
         if key in seen:
@@ -272,7 +273,7 @@ def check_items(items: list[BatchItem], outdir: Path, extra_inputs: list[Path] =
             raise FapplayerError(f"two streams would write this file: {first.origin or first.stream} and "
                                  f"{item.origin or item.stream} (give them outputs in a manifest)", item.output)
         seen[key] = item
-        if _identity(outdir) == key:
+        if file_identity(outdir) == key:
             raise FapplayerError("output would replace OUTDIR itself", item.output)
         inside(item.output, outdir)
 
@@ -284,12 +285,3 @@ def inside(output: Path, outdir: Path) -> None:
     if os.path.commonpath([real_out, real_dir]) != real_dir:
         raise FapplayerError(f"would be written outside OUTDIR {outdir} (its folder is {real_out}: a symbolic link?); "
                              "outputs stay inside OUTDIR", output)
-
-
-def _identity(path: Path) -> str:
-    """The same string for two names of one file (symlinks and hard links too, when it exists)."""
-    try:
-        st = os.stat(path)
-        return f"inode:{st.st_dev}:{st.st_ino}"
-    except OSError:
-        return "path:" + os.path.realpath(path)

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import BackendError, FapplayerError
+from ..files import file_identity
 
 #: Faces (with their Animators) a process keeps; a corpus usually has one or a few.
 FACES_KEPT = 4
@@ -77,7 +78,7 @@ def _animator(face: Path | None, fdp: Path | None):
     from ..heads import default_face
     from ..face.io import load_face
 
-    key = (None if face is None else os.path.realpath(face), None if fdp is None else os.path.realpath(fdp))
+    key = (None if face is None else file_identity(face), None if fdp is None else file_identity(fdp))
     animator = _animators.get(key)
     if animator is None:
         if face is None and fdp is not None:

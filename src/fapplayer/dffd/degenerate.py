@@ -12,6 +12,7 @@ import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
 from ..errors import DffdError
+from ..meshgraph import graph_components
 from .sibson_kernel import FACES
 
 DUPLICATE_TOL = 1e-10
@@ -26,7 +27,7 @@ def merge_duplicates(P: np.ndarray, scale: float) -> np.ndarray:
     if len(pairs):
         graph = sp.coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])),
                               shape=(len(P), len(P)))
-        _, label = sp.csgraph.connected_components(graph, directed=False)
+        label = graph_components(graph)
         first = np.full(label.max() + 1, len(P))
         np.minimum.at(first, label, np.arange(len(P)))
         rep = first[label]
@@ -110,7 +111,7 @@ def cospherical_clusters(C, r, N, flat, resplit=None):
     tol = COSPHERICAL_TOL * r[t]
     same = (np.linalg.norm(C[t] - C[u], axis=1) <= tol) & (np.abs(r[t] - r[u]) <= tol)
     graph = sp.coo_matrix((np.ones(int(same.sum())), (t[same], u[same])), shape=(nt, nt))
-    _, label = sp.csgraph.connected_components(graph, directed=False)
+    label = graph_components(graph)
     members = np.argsort(label, kind="stable").astype(np.int64)
     ptr = np.zeros(label.max() + 2, np.int64)
     np.cumsum(np.bincount(label), out=ptr[1:])

@@ -17,6 +17,7 @@ import numpy as np
 from typing import TYPE_CHECKING
 
 from ..errors import FapplayerError, OutputError
+from ..files import same_file
 from ..stopping import raise_if_stopped
 from .document import METRES_PER_UNIT, DocumentBuilder
 from .linear import JOINTS, NECK_JOINT_SHARE, FrameFit, LinearRig, build_linear_rig
@@ -45,7 +46,7 @@ def audio_beside(output: str | os.PathLike, audio: str | os.PathLike) -> Path:
     """Where the audio of `output` goes: the audio itself when it is already in the output's folder,
     else a copy named after the output (anim.glb -> anim.wav)."""
     out, src = Path(output), Path(audio)
-    if os.path.realpath(src.parent) == os.path.realpath(out.parent or Path(".")):
+    if same_file(src.parent, out.parent or Path(".")):
         return src
     return out.with_suffix(src.suffix.lower() or ".wav")
 

@@ -21,13 +21,11 @@ from pathlib import Path
 import numpy as np
 
 from ..cores import helper_core, run_on_helper_core, start_as_helper, usable_core_count
-from ..errors import FapplayerError, OutputError
+from ..errors import FapplayerError, OutputError, write_failure
+from ..files import check_writable, is_pattern, pattern_number
 from ..options import check_fps
-from ..stopping import raise_if_stopped
-from ..files import check_writable, pattern_number
 from ..partials import claim_partial, commit_partial, drop_partial, make_parents, remove_made
-from ..errors import write_failure
-from ..stopping import dies_with_parent
+from ..stopping import dies_with_parent, raise_if_stopped
 
 QUEUE_FRAMES = 4  # enough to ride over an encoder hiccup, small enough to stay in cache
 # veryfast with the cheapest sub-pixel refinement and diamond motion search: encoding shares the
@@ -51,7 +49,7 @@ def x264_threads() -> int:
 def output_kind(path: str | os.PathLike) -> str:
     """"mp4", "gif" or "png-sequence" (a path with a %d pattern), from the output path."""
     text = str(path)
-    if re.search(r"%0?\d*d", text):
+    if is_pattern(text):
         if not text.lower().endswith(".png"):
             raise OutputError("a frame sequence must be PNG files (e.g. frames/%05d.png)", text)
         return "png-sequence"
@@ -390,8 +388,9 @@ class PngSequenceWriter(FrameWriter):
 
     def _finish(self) -> None:
         for k in range(self._index):
+            # Once the first frame is in place the rest follow even after a stop: never half a sequence.
             name = self.pattern % k
-            os.replace(self._tmpdir / name, self.path.parent / name)
+            commit_partial(self._tmpdir / name, self.path.parent / name, after_stop=k > 0)
         drop_partial(self._tmpdir)
         numbers = ((e, pattern_number(self.pattern, e.name)) for e in os.scandir(self.path.parent))
         stale = [e for e, k in numbers if k is not None and k >= self._index and e.is_file(follow_symlinks=False)]
