@@ -77,31 +77,33 @@ def _size_text(n: int) -> str:
     return f"{n / (1 << 20):.0f} MiB" if n >= 1 << 20 else f"{n:,} bytes"
 
 
-def check_input(path: str | PathLike, error: type[FapplayerError], kind: str, limit: int = MAX_INPUT_BYTES) -> int:
-    """Refuse an input that is missing, not a regular file (a device, a pipe: /dev/zero never ends) or
-    larger than `limit` bytes, before anything reads it; its size."""
+def _refuse_unusual(st: os.stat_result, path, error: type[FapplayerError], kind: str, limit: int) -> None:
     import stat
 
-    try:
-        st = os.stat(path)
-    except FileNotFoundError:
-        raise error("no such file", path) from None
-    except OSError as exc:
-        raise error(f"cannot read the file: {exc.strerror or exc}", path) from None
     if stat.S_ISDIR(st.st_mode):
         raise error(f"is a directory, not {kind}", path)
     if not stat.S_ISREG(st.st_mode):
         raise error(f"is not a regular file (a device, a pipe or a socket), not {kind}", path)
     if st.st_size > limit:
         raise error(f"too large for {kind}: {_size_text(st.st_size)} (at most {_size_text(limit)})", path)
+
+
+def check_input(path: str | PathLike, error: type[FapplayerError], kind: str, limit: int = MAX_INPUT_BYTES) -> int:
+    """Refuse an input that is missing, not a regular file (a device, a pipe: /dev/zero never ends) or
+    larger than `limit` bytes, before anything reads it; its size."""
+    try:
+        st = os.stat(path)
+    except FileNotFoundError:
+        raise error("no such file", path) from None
+    except OSError as exc:
+        raise error(f"cannot read the file: {exc.strerror or exc}", path) from None
+    _refuse_unusual(st, path, error, kind, limit)
     return st.st_size
 
 
 def read_input(path: str | PathLike, error: type[FapplayerError], kind: str, limit: int = MAX_INPUT_BYTES) -> bytes:
     """The bytes of an input file, the one bounded reader: a missing file, a folder, anything but a
     regular file, a file over `limit` bytes or a failed read raised as `error` (`kind`: what the file should be)."""
-    import stat
-
     try:
         # Non-blocking: opening a FIFO for reading would wait for a writer; it is refused below.
         fd = os.open(path, os.O_RDONLY | os.O_CLOEXEC | os.O_NONBLOCK)
@@ -112,13 +114,7 @@ def read_input(path: str | PathLike, error: type[FapplayerError], kind: str, lim
     except OSError as exc:
         raise error(f"cannot read the file: {exc.strerror or exc}", path) from None
     try:
-        st = os.fstat(fd)
-        if stat.S_ISDIR(st.st_mode):
-            raise error(f"is a directory, not {kind}", path)
-        if not stat.S_ISREG(st.st_mode):
-            raise error(f"is not a regular file (a device, a pipe or a socket), not {kind}", path)
-        if st.st_size > limit:
-            raise error(f"too large for {kind}: {_size_text(st.st_size)} (at most {_size_text(limit)})", path)
+        _refuse_unusual(os.fstat(fd), path, error, kind, limit)
         with os.fdopen(fd, "rb", closefd=False) as fh:
             data = fh.read(limit + 1)  # a file that grows while read is still bounded
         if len(data) > limit:

@@ -160,38 +160,31 @@ def remove_stale_partials(folder: str | os.PathLike) -> list[Path]:
     `parse_partial` and are provably dead (`_is_dead`) go: a user's file never matches, and a
     live run's partial (its lock held), in another container or on another host too, stays.
     """
+    return _remove_dead(folder, "")
+
+
+def _remove_dead(folder: str | os.PathLike, stem: str) -> list[Path]:
+    """Remove the dead partials in `folder` (of the target `stem` only, when it is not empty)."""
     import time
 
+    prefix = f".{stem}.partial-" if stem else ""
     try:
-        entries = list(os.scandir(folder))
+        entries = [e for e in os.scandir(folder) if e.name.startswith(prefix)]
     except OSError:
         return []
     now = time.time()
     removed = []
     for entry in entries:
         name = parse_partial(entry.name)
-        if name is not None and _is_dead(entry, name, now) and _remove(entry.path):
+        if name is not None and (not stem or name.stem == stem) and _is_dead(entry, name, now) and _remove(entry.path):
             removed.append(Path(entry.path))
     return removed
 
 
 def remove_stale_partials_of(path: str | os.PathLike) -> list[Path]:
     """Remove the dead partials of one target (`partial_path`'s names for `path`, derived names included)."""
-    import time
-
     p = Path(path)
-    stem = _stem(p)
-    try:
-        entries = [e for e in os.scandir(p.parent) if e.name.startswith(f".{stem}.partial-")]
-    except OSError:
-        return []
-    now = time.time()
-    removed = []
-    for entry in entries:
-        name = parse_partial(entry.name)
-        if name is not None and name.stem == stem and _is_dead(entry, name, now) and _remove(entry.path):
-            removed.append(Path(entry.path))
-    return removed
+    return _remove_dead(p.parent, _stem(p))
 
 
 def _stem(p: Path) -> str:

@@ -90,17 +90,7 @@ class _Voice(ctypes.Structure):
 class _VoiceEntry(ctypes.Structure):
     """espeak_VOICE as espeak_ListVoices returns it: `languages` read as raw bytes (several NUL-ended names)."""
 
-    _fields_ = [
-        ("name", ctypes.c_char_p),
-        ("languages", ctypes.c_void_p),
-        ("identifier", ctypes.c_char_p),
-        ("gender", ctypes.c_ubyte),
-        ("age", ctypes.c_ubyte),
-        ("variant", ctypes.c_ubyte),
-        ("xx1", ctypes.c_ubyte),
-        ("score", ctypes.c_int),
-        ("spare", ctypes.c_void_p),
-    ]
+    _fields_ = [(name, ctypes.c_void_p if name == "languages" else kind) for name, kind in _Voice._fields_]
 
 
 _SynthCallback = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.POINTER(ctypes.c_short), ctypes.c_int, ctypes.POINTER(_Event))
