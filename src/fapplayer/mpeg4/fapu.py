@@ -3,9 +3,12 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-from numpy.typing import ArrayLike
+
+if TYPE_CHECKING:  # numpy.typing costs `fapplayer info` a millisecond of start-up
+    from numpy.typing import ArrayLike
 
 from ..errors import FaceFormatError, MissingFeaturePointsError
 

@@ -7,7 +7,18 @@
 """
 from .model import EXPRESSION_FIELDS, VISEME_FIELDS, FapStream
 from .reader import as_stream, parse_fap, read_fap
-from .writer import format_fap, write_fap
+
+#: Loaded on first use: the writer brings the atomic file writing (files.py, pathlib, shutil),
+#: which `fapplayer info` never needs (its start-up is held to 1.3x numpy's, bench_startup.py).
+_WRITER = ("format_fap", "write_fap")
+
+
+def __getattr__(name: str):
+    if name in _WRITER:
+        from . import writer
+
+        return getattr(writer, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 __all__ = ["EXPRESSION_FIELDS", "FapStream", "VISEME_FIELDS", "as_stream", "format_fap", "parse_fap", "read_fap",
            "write_fap"]
