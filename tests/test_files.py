@@ -51,3 +51,44 @@ def test_fit_outputs_and_fdp_json_get_the_umask_mode(tmp_path):
         mesh, fdp = write_face(face, tmp_path / suffix[1:] / f"f{suffix}")
         for p in (mesh, fdp):
             assert p.stat().st_mode & 0o777 == _umask_mode(), p
+
+
+def test_one_commit_moves_all_its_files_or_none(tmp_path):
+    import signal
+
+    from fapplayer.stopping import Stopped, watch
+
+    mesh, fdp = tmp_path / "me.glb", tmp_path / "me.fdp.json"
+    mesh.write_text("old mesh")
+    fdp.write_text("old fdp")
+    # A write that fails after the first file was written: the first stays old too.
+    with pytest.raises(RuntimeError):
+        with files.one_commit():
+            files.write_text(mesh, "new mesh")
+            raise RuntimeError("disk gone")
+    # A stop that lands between the two writes: neither moves.
+    with watch(), pytest.raises(Stopped):
+        with files.one_commit():
+            files.write_text(mesh, "new mesh")
+            try:
+                signal.raise_signal(signal.SIGTERM)
+            except Stopped:
+                pass  # swallowed, as a library might: the stop is still remembered
+            files.write_text(fdp, "new fdp")
+    assert (mesh.read_text(), fdp.read_text()) == ("old mesh", "old fdp")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["me.fdp.json", "me.glb"]
+    with files.one_commit():
+        files.write_text(mesh, "new mesh")
+        with files.one_commit():  # inside another: part of the outer one
+            files.write_text(fdp, "new fdp")
+        assert fdp.read_text() == "old fdp"
+    assert (mesh.read_text(), fdp.read_text()) == ("new mesh", "new fdp")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["me.fdp.json", "me.glb"]
+
+
+def test_a_folder_made_for_a_commit_that_fails_goes_again(tmp_path):
+    with pytest.raises(RuntimeError):
+        with files.one_commit():
+            files.write_text(tmp_path / "new" / "deeper" / "a.txt", "x")
+            raise RuntimeError("later failure")
+    assert list(tmp_path.iterdir()) == []

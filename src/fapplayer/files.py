@@ -3,8 +3,8 @@
 This is the one place that writes files atomically; every stage that writes (streams, faces,
 FDP files, the DFFD cache, pictures, videos) goes through `atomic_path`, and the one place that
 decides, before any work, whether an output may be written at all (`check_outputs`). It
-imports nothing of the project but its errors and stopping.py (no result moves into place after
-a stop signal), so any stage may use it without breaking the one-way flow.
+imports nothing of the project but its errors, partials.py and stopping.py (no result moves into
+place after a stop signal), so any stage may use it without breaking the one-way flow.
 """
 from __future__ import annotations
 
@@ -12,12 +12,13 @@ import os
 import re
 from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
+from contextvars import ContextVar
 from pathlib import Path
-
 
 from .errors import FapplayerError, OutputError, write_failure
 from .partials import (claim_partial, commit_partial, drop_partial, make_parents, partial_path, remove_made,
                        remove_stale_partials)
+from .stopping import raise_if_stopped
 
 _MIN_FREE = 4096  # bytes: less than a block free is a full disk
 
@@ -122,28 +123,71 @@ def check_writable(path: str | os.PathLike) -> None:
 
 
 
+#: The files of the `one_commit` block under way in this thread (None: each file moves alone).
+_GROUP: ContextVar[list | None] = ContextVar("fapplayer_one_commit", default=None)
+
+
+@contextmanager
+def one_commit() -> Iterator[None]:
+    """Within the block, every `atomic_path` file moves into place at its end, all of them or none.
+
+    A set of files that only make sense together (a mesh, its textures and its FDP; a fitted head
+    and the points it was fitted to) must not be left half new after a stop or a full disk: a new
+    mesh beside the old FDP loads, and is wrong. The stop is asked once, before the first move;
+    after it the rest follow. A block inside another is part of the outer one.
+    """
+    if _GROUP.get() is not None:
+        yield
+        return
+    pending: list[tuple[Path, Path, list[Path]]] = []
+    token = _GROUP.set(pending)
+    try:
+        yield
+        raise_if_stopped()
+        while pending:
+            tmp, p, _ = pending[0]
+            try:
+                commit_partial(tmp, p, after_stop=True)
+            except OSError as exc:
+                raise write_failure(exc, p) from None
+            pending.pop(0)
+    finally:
+        _GROUP.reset(token)
+        for tmp, _, made in reversed(pending):  # what did not move: gone, with the folders made for it
+            drop_partial(tmp)
+            remove_made(made)
+
+
 @contextmanager
 def atomic_path(path: str | os.PathLike, *, after_stop: bool = False) -> Iterator[Path]:
     """Yield a partial name to write (created empty, locked); on success it is renamed to `path`, on any error removed.
 
     After a stop signal nothing is renamed into place (stopping.py), unless `after_stop`: a record
     of what was done, written on purpose while the run unwinds (a batch's report).
+    Inside `one_commit`, the rename waits for the block's end.
     The partial is created with the usual umask mode (a temporary file from `tempfile` would stay
     private, 0600); folders made for it go again when it fails.
     """
     p = Path(path)
+    group = _GROUP.get()
     made = make_parents(p)
-    tmp = claim_partial(p)
+    tmp = None
     try:
+        tmp = claim_partial(p)
         yield tmp
-        commit_partial(tmp, p, after_stop=after_stop)
-        made = []
+        if group is not None:
+            group.append((tmp, p, made))  # one_commit moves it, or removes it
+            tmp, made = None, []
+        else:
+            commit_partial(tmp, p, after_stop=after_stop)
+            made = []
     except FapplayerError:
         raise
     except OSError as exc:  # a full disk, a folder gone meanwhile: one line naming the target
         raise write_failure(exc, p) from None
     finally:
-        drop_partial(tmp)
+        if tmp is not None:
+            drop_partial(tmp)
         remove_made(made)
 
 

@@ -161,7 +161,7 @@ def fit(args: argparse.Namespace) -> int:
 
     from ..face.io import load_face, write_face
     from ..face.io.export import face_files
-    from ..files import check_outputs, write_text
+    from ..files import check_outputs, one_commit, write_text
     from ..fit import fit_person, read_targets
     from ..fit.personalise import read_photo
     from ..heads import default_face
@@ -193,8 +193,6 @@ def fit(args: argparse.Namespace) -> int:
         raise FapplayerError("--front-landmarks needs --front (the photo they are on)")
     if args.side_landmarks and not args.side:
         raise FapplayerError("--side-landmarks needs --side (the photo they are on)")
-    if args.side and not args.front:
-        raise FapplayerError("--side needs --front: the front photo gives x and y, the side only adds depth")
     if args.targets is not None and args.front is not None:
         raise FapplayerError("give either TARGETS.json or --front PHOTO (and --side PHOTO), not both")
     if args.interactive and args.targets is not None:
@@ -208,6 +206,7 @@ def fit(args: argparse.Namespace) -> int:
     if not args.face and not args.no_identity:
         from ..fit import ict_identity_modes_100
         modes = ict_identity_modes_100()
+    point_files: dict[Path, str] = {}
     if args.targets is not None:
         targets = read_targets(args.targets)
         try:
@@ -232,11 +231,15 @@ def fit(args: argparse.Namespace) -> int:
                              identity=not args.no_identity, head_outline=args.head_outline)
         notes += result.warnings
         fitted = result.face
-        for what, path in found_files.items():
-            write_text(path, json.dumps(result.points_json("front" if "front" in what else "side"), indent=1) + "\n")
-        _print_found(photos.front, photos.side, result.fit, found_files)
+        point_files = {path: json.dumps(result.points_json("front" if "front" in what else "side"), indent=1) + "\n"
+                       for what, path in found_files.items()}
         summary = f"fitted {len(result.fit.measured)} feature points of {face.name!r} from photos"
-    mesh, fdp = write_face(fitted, args.output, args.fdp_out)
+    with one_commit():  # the head and the points found for it: all new, or none
+        for path, text in point_files.items():
+            write_text(path, text)
+        mesh, fdp = write_face(fitted, args.output, args.fdp_out)
+    if args.front:
+        _print_found(photos.front, photos.side, result.fit, found_files)
     for note in dict.fromkeys(notes):
         print(f"warning: {note}", file=sys.stderr)
     print(f"{summary}: wrote {mesh} and {fdp}")
@@ -342,16 +345,17 @@ def say(args: argparse.Namespace) -> int:
     output = Path(args.output)
     with ExitStack() as keep:
         # One transaction: --wav and --fap are written to partial names first and moved into
-        # place just after the video, so that a failure leaves none of the three.
+        # place just after the video, so that a failure leaves none of the three; once the video
+        # is in place they follow it even after a stop.
         if args.wav:
-            wav = keep.enter_context(atomic_path(args.wav))
+            wav = keep.enter_context(atomic_path(args.wav, after_stop=True))
         else:  # the speech for the video alone: a partial beside it, gone with it (and after a kill)
             wav = claim_partial((output.parent / "speech.wav") if is_pattern(output) else output.with_suffix(".wav"))
             keep.callback(drop_partial, wav)
         stream, spoken = speech.text_stream(text, wav, voice=args.voice, rate=args.rate, fps=args.fps,
                                             expression=expression, life=None if args.still else args.seed)
         if args.fap:
-            fap = keep.enter_context(atomic_path(args.fap))
+            fap = keep.enter_context(atomic_path(args.fap, after_stop=True))
             fap.write_text(format_fap(stream), encoding="utf-8", newline="\n")
         result = play(stream, args.output, face=face, audio=wav if muxed else None, size=size, view=args.view,
                       background=background, backend=args.backend, progress=False if args.quiet else None)

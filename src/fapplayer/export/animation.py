@@ -155,7 +155,7 @@ def export_animation(stream: FapStream | str | os.PathLike, output: str | os.Pat
                      audio: str | os.PathLike | None = None, blender: bool = False,
                      rig: LinearRig | None = None) -> ExportResult:
     """Write `stream` (a FapStream or a .fap path) on a face as an animated .glb (what `fapplayer export` does)."""
-    from ..files import atomic_path, check_outputs
+    from ..files import atomic_path, check_outputs, one_commit
     from ..stream import as_stream
 
     source = stream if isinstance(stream, (str, os.PathLike)) else getattr(stream, "source", None)
@@ -185,7 +185,7 @@ def export_animation(stream: FapStream | str | os.PathLike, output: str | os.Pat
     warnings = list(stream.warnings) + face_warnings + rig.warnings + [
         w for w in rig.animator.warnings if w not in face_warnings] + warnings
     if wrote_copy:
-        with atomic_path(copy) as tmp_audio, atomic_path(out) as tmp:
+        with one_commit(), atomic_path(copy) as tmp_audio, atomic_path(out) as tmp:  # the file and its sound, or neither
             shutil.copyfile(audio, tmp_audio)
             tmp.write_bytes(data)
     else:

@@ -118,13 +118,14 @@ class Personal:
         """Write the head (.glb, .gltf or .obj) and its JSON FDP, and, with `points`, the photos'
         points beside it as STEM.front.json and STEM.side.json; returns the paths written."""
         from ..face.io import write_face
-        from ..files import write_text
+        from ..files import one_commit, write_text
 
-        written = list(write_face(self.face, mesh_path, fdp_path))
-        if points:
-            for view, path in points_files(mesh_path, self.photos.side is not None).items():
-                write_text(path, json.dumps(self.points_json(view), indent=1) + "\n")
-                written.append(path)
+        with one_commit():  # the head and the points it was fitted to: all new, or none
+            written = list(write_face(self.face, mesh_path, fdp_path))
+            if points:
+                for view, path in points_files(mesh_path, self.photos.side is not None).items():
+                    write_text(path, json.dumps(self.points_json(view), indent=1) + "\n")
+                    written.append(path)
         return written
 
 

@@ -269,7 +269,7 @@ class Studio:
 
     def _save(self, points: Mapping[str, Mapping[str, list[float]]]) -> dict:
         from ..face.io import write_face
-        from ..files import check_outputs, write_text
+        from ..files import check_outputs, one_commit, write_text
         from ..fit.texture import photo_texture
 
         fitted, seconds = self.fit(points)
@@ -279,12 +279,13 @@ class Studio:
             start = time.perf_counter()
             textured = photo_texture(fitted.face, fitted.pair, photos.front_image, photos.side_image,
                                      front_mask=photos.face_mask(), side_mask=photos.side_silhouette)
-            mesh, fdp = write_face(textured, self.outputs.mesh, self.outputs.fdp)
-            written = [str(mesh), str(fdp)]
-            for view, path in self.outputs.points.items():
-                found = self.photo_points(view, points.get(view, {}))
-                write_text(path, json.dumps(found.as_json(), indent=1) + "\n")
-                written.append(str(path))
+            with one_commit():  # the head and both photos' points: all new, or none
+                mesh, fdp = write_face(textured, self.outputs.mesh, self.outputs.fdp)
+                written = [str(mesh), str(fdp)]
+                for view, path in self.outputs.points.items():
+                    found = self.photo_points(view, points.get(view, {}))
+                    write_text(path, json.dumps(found.as_json(), indent=1) + "\n")
+                    written.append(str(path))
             self.saved_glb = mesh.read_bytes() if mesh.suffix.lower() == ".glb" else None
             self.saved_key = points_key(points)
             seconds += time.perf_counter() - start

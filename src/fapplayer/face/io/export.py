@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from ...errors import FaceFormatError, OutputError
-from ...files import check_outputs, write_bytes
+from ...files import check_outputs, one_commit, write_bytes
 from .fdpjson import write_fdp_json
 from ..model import FaceModel
 
@@ -142,11 +142,12 @@ def write_face(face: FaceModel, mesh_path: str | Path, fdp_path: str | Path | No
                               f"(expected {', '.join(MESH_WRITERS)})", mesh_path)
     check_outputs(face_files(mesh_path, fdp_path))
     _check_fdp_owner(fdp_path, mesh_path)
-    written = writer(face, mesh_path)
     try:
         mesh_ref = str(mesh_path.resolve().relative_to(fdp_path.resolve().parent))
     except ValueError:
         mesh_ref = str(mesh_path.resolve())
-    write_fdp_json(written, fdp_path, mesh=mesh_ref)
+    with one_commit():  # the mesh, its textures or buffers and its FDP: all new, or none
+        written = writer(face, mesh_path)
+        write_fdp_json(written, fdp_path, mesh=mesh_ref)
     return mesh_path, fdp_path
 
