@@ -34,6 +34,12 @@ def test_missing_file_is_one_line_error(tmp_path):
     assert len(r.stderr.strip().splitlines()) == 1
 
 
+def test_a_port_out_of_range_is_refused_before_any_work(tmp_path):
+    for command in (["view", "--no-browser"], ["fit", "--interactive", "--front", "x.png", "-o", str(tmp_path / "me.glb")]):
+        r = run(*command, "--port", "70000")
+        assert r.returncode == 2 and "expected a port number 0-65535" in r.stderr and "Traceback" not in r.stderr
+
+
 def test_demo_writes_the_video_and_the_readme_pictures(tmp_path):
     """What `make demo` runs: the demo video and the pictures the README shows."""
     import imageio.v3 as iio

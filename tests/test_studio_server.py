@@ -103,6 +103,8 @@ def test_refuses_other_hosts_and_posts_from_other_pages(studio):
     (b"[]", "expected the points as a JSON object, found list"),
     (b'{"front": {"3.5": [1, "x"]}}', "front photo, point 3.5: expected [u, v] in pixels"),
     (b'{"front": {"3.5": [1, NaN]}}', "front photo, point 3.5: expected [u, v] in pixels"),
+    (b'{"front": {"3.5": [1, 1000000000000000000000000000000]}}', "front photo, point 3.5: expected [u, v]"),
+    (b"[" * 100000 + b"]" * 100000, "expected the points as plain JSON"),
     (b'{"front": {"13.5": [1, 2]}}', "expected an MPEG-4 feature point"),
     (b'{"front": {}, "back": {}}', "found back"),
     (b'{"front": {"3.5": [1, 2]}, "side": {}}', "fitting needs at least 3"),

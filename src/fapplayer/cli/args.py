@@ -24,6 +24,17 @@ def add_render_arguments(parser, default_size: str) -> None:
     parser.add_argument("--quiet", action="store_true", help="no progress bar or summary line")
 
 
+def port_number(text: str) -> int:
+    """An argparse type: a TCP port, 0 (a free one) to 65535."""
+    try:
+        port = int(text)
+    except ValueError:
+        port = -1
+    if not 0 <= port <= 65535:
+        raise argparse.ArgumentTypeError(f"expected a port number 0-65535 (0: a free one), found {text!r}")
+    return port
+
+
 def check_face_args(mesh: str | None, fdp: str | None) -> None:
     """--fdp describes the feature points of --face: alone it is an error."""
     if fdp and not mesh:

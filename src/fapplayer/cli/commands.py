@@ -291,7 +291,10 @@ def _fit_interactive(args: argparse.Namespace, face, modes, notes: list[str]) ->
         # A save under way stops at its next file (the stop is remembered) and removes its partial
         # file; the process must not exit before it has.
         if not studio.finish(timeout=SAVE_UNWIND):
+            from ..stopping import hard_stop
+
             print(f"warning: a save did not end within {SAVE_UNWIND:.0f} s of the stop", file=sys.stderr)
+            hard_stop(signal.SIGINT)  # its partial files go with the process (the clean-ups), nothing after
     return 0
 
 

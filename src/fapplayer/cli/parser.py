@@ -7,7 +7,7 @@ import sys
 
 from ..options import BACKEND_NAMES
 from . import commands
-from .args import add_face_arguments, add_render_arguments
+from .args import add_face_arguments, add_render_arguments, port_number
 
 #: Each sub-command and its one-line help, in the order `fapplayer --help` lists them.
 COMMANDS = {
@@ -102,7 +102,7 @@ def _fit_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--interactive", action="store_true",
                    help="open a page on 127.0.0.1 showing the photos' points, draggable, and the fitted head; "
                         "its Save writes the outputs and both point files")
-    p.add_argument("--port", type=int, default=0, help="with --interactive: the port (default: a free one)")
+    p.add_argument("--port", type=port_number, default=0, help="with --interactive: the port (default: a free one)")
     p.add_argument("--no-browser", action="store_true",
                    help="with --interactive: print the page's address without opening a browser")
 
@@ -159,7 +159,7 @@ def _view_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--audio", metavar="WAV", help="the stream's sound (the page's clock)")
     add_face_arguments(p)
     p.add_argument("--html", metavar="OUT.html", help="write one self-contained page that opens from disk, and exit")
-    p.add_argument("--port", type=int, default=0, help="the port on 127.0.0.1 (default: a free one)")
+    p.add_argument("--port", type=port_number, default=0, help="the port on 127.0.0.1 (default: a free one)")
     p.add_argument("--no-browser", action="store_true", help="print the page's address without opening a browser")
 
 

@@ -40,6 +40,7 @@ MAX_TURN = 25.0  # degrees: a front photo turned further is refused
 MIN_PRESENCE = 0.5  # the mesh model's own score that its crop holds a face
 #: Mesh landmarks used to judge the turn: the face's right and left outline at the cheek bones.
 RIGHT_EDGE, LEFT_EDGE = 234, 454
+MESH_POINTS = 468  # the face mesh's landmarks (MediaPipe's), without the irises
 EYES = ((33, 133), (362, 263))  # (outer, inner) corners of the face's right eye, (inner, outer) of its left
 
 
@@ -189,7 +190,7 @@ class FaceLandmarker:
         angle = float(np.arctan2(eyes[1], eyes[0]))
         x, back = _crop(image, face.centre, float(face.size.max()) * FACE_MARGIN, angle, MESH_SIZE)
         out = self._run(self._mesh, x / 255.0)
-        mesh = next(v for k, v in out.items() if v.size == 468 * 3).reshape(-1, 3)
+        mesh = next(v for k, v in out.items() if v.size == MESH_POINTS * 3).reshape(-1, 3)
         presence = float(1.0 / (1.0 + np.exp(-next(v for k, v in out.items() if v.size == 1).ravel()[0])))
         points = back(mesh)
         irises = []
@@ -304,7 +305,7 @@ def front_points(image, path=None, *, landmarker: FaceLandmarker | None = None,
         apply_offsets(points, {k: v for k, v in calibration()["front"].items() if k not in ("3.5", "3.6")},
                       *_eye_axes(points))
     return PhotoPoints(points, confidence, depth, faces[0].score * mesh.presence, turn, warnings,
-                       mesh.points[:468, :2].copy()), mesh
+                       mesh.points[:MESH_POINTS, :2].copy()), mesh
 
 
 def refuse_front_face(image, path=None, *, landmarker: FaceLandmarker | None = None) -> None:
@@ -333,27 +334,37 @@ def face_pixels(image, mesh: np.ndarray) -> np.ndarray:
 
     from .texture import hull_mask
 
-    rgb = np.asarray(image.convert("RGB"), float)
-    h, w = rgb.shape[:2]
-    mesh = np.asarray(mesh, float)[:468, :2]
+    w, h = image.size
+    mesh = np.asarray(mesh, float)[:MESH_POINTS, :2]
     hull = hull_mask(mesh, (h, w))
-    luminance = np.maximum(rgb @ np.array([0.299, 0.587, 0.114]), 1.0)
+    # Only the hull's box (and the dilation's margin) is looked at, in float32: a 12-megapixel
+    # photo in float64 took seconds and over a gigabyte for a face of a few hundred pixels.
+    x0, y0 = np.clip(np.floor(mesh.min(axis=0)).astype(int) - 3, 0, None)
+    x1, y1 = np.minimum(np.ceil(mesh.max(axis=0)).astype(int) + 3, (w, h))
+    if x1 <= x0 or y1 <= y0:
+        return hull
+    box = (slice(y0, y1), slice(x0, x1))
+    rgb = np.asarray(image.crop((x0, y0, x1, y1)).convert("RGB"), np.float32)
+    luminance = np.maximum(rgb @ np.array([0.299, 0.587, 0.114], np.float32), 1.0)
     colour = np.stack([(rgb[..., 2] - luminance) / luminance, (rgb[..., 0] - luminance) / luminance,
                        np.log(luminance)], axis=-1)
     size = float(np.ptp(mesh[:, 0]))  # the face's width
-    yy, xx = np.mgrid[0:h, 0:w] + 0.5
-    sample = np.zeros((h, w), bool)
+    yy, xx = np.mgrid[y0:y1, x0:x1].astype(np.float32) + 0.5
+    sample = np.zeros(yy.shape, bool)
     for landmark in SKIN_SAMPLE:
         u, v = mesh[landmark]
         sample |= (xx - u) ** 2 + (yy - v) ** 2 < (0.05 * size) ** 2
     if sample.sum() < 20:
         return hull
-    centre = np.median(colour[sample], axis=0)
-    spread = np.cov(colour[sample].T) + np.diag([1e-4, 1e-4, 1e-3])
-    offset = colour - centre
-    distance = np.einsum("...i,ij,...j->...", offset, np.linalg.inv(spread), offset)
+    picked = colour[sample].astype(float)
+    centre = np.median(picked, axis=0)
+    spread = np.cov(picked.T) + np.diag([1e-4, 1e-4, 1e-3])
+    offset = colour - centre.astype(np.float32)
+    distance = np.einsum("...i,ij,...j->...", offset, np.linalg.inv(spread).astype(np.float32), offset)
     brows = mesh[list(BROW_TOPS)]
     order = np.argsort(brows[:, 0])
     forehead = yy < np.interp(xx, brows[order, 0], brows[order, 1]) - 0.04 * size
-    hair = hull & forehead & (distance > HAIR_DISTANCE ** 2)
-    return hull & ~binary_dilation(hair, iterations=2)
+    hair = hull[box] & forehead & (distance > HAIR_DISTANCE ** 2)
+    skin = hull.copy()  # the hull lies in the box, whose margin holds the dilation
+    skin[box] &= ~binary_dilation(hair, iterations=2)
+    return skin

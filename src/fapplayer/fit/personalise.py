@@ -21,9 +21,8 @@ from ..errors import FaceFormatError
 from ..face.io.fdpjson import coordinates, read_json, read_point_json
 from ..face.model import FaceModel
 from .cameras import Camera, photo_camera
-from .landmarks import PhotoPoints
+from .landmarks import MESH_POINTS, PhotoPoints
 
-MESH_POINTS = 468  # the face mesh's landmarks (MediaPipe's), without the irises
 
 
 @dataclass

@@ -33,6 +33,7 @@ import numpy as np
 from ..errors import MissingFeaturePointsError
 from ..face.model import FaceModel
 from .cameras import Camera, PhotoPair, photo_camera
+from .landmarks import MESH_POINTS
 from .outline import Outline, near_cut, profile_region, rim_outline
 from .surface import SurfacePoints
 from .targets import eye_separation
@@ -49,7 +50,6 @@ OUTLINE_NOISE = 2.0
 OUTLINE_REACH = 0.25
 RIM_CELL = 0.015  # eye distances: the grid on which a picture's outline is drawn to find the rim on it
 TURN_SIGMA = 0.1  # radians: how far the head may nod between the two photos (prior)
-MESH_POINTS = 468
 #: A side point's noise (a multiple of identity.NOISE) by its confidence: given by a person or
 #: found firmly (A), checked (B), rough (C).
 CONFIDENCE_NOISE = {"given": 1.0, "A": 1.0, "B": 2.0, "C": 4.0}

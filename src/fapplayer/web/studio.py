@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import io
 import json
+import math
 import threading
 import time
 from collections.abc import Mapping
@@ -117,6 +118,8 @@ def read_points(data: bytes, views) -> dict[str, dict[str, list[float]]]:
         posted = json.loads(data.decode("utf-8"))
     except (UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise FapplayerError(f"expected the points as JSON, found {type(exc).__name__}: {exc}") from None
+    except (RecursionError, ValueError) as exc:  # nested ~1000 deep; an integer of more digits than Python converts
+        raise FapplayerError(f"expected the points as plain JSON, found {type(exc).__name__}") from None
     if not isinstance(posted, dict):
         raise FapplayerError(f"expected the points as a JSON object, found {type(posted).__name__}")
     out = {}
@@ -129,8 +132,8 @@ def read_points(data: bytes, views) -> dict[str, dict[str, list[float]]]:
             if k not in FEATURE_POINTS:
                 raise FapplayerError(f"{view} photo: expected an MPEG-4 feature point (2.1 ... 11.6), found {k!r}")
             if not (isinstance(value, list) and len(value) == 2 and all(
-                    isinstance(c, (int, float)) and not isinstance(c, bool) and np.isfinite(c) and abs(c) < 1e6
-                    for c in value)):
+                    isinstance(c, (int, float)) and not isinstance(c, bool) and abs(c) < 1e6 and math.isfinite(c)
+                    for c in value)):  # the size first: an integer past float's range never reaches isfinite
                 raise FapplayerError(f"{view} photo, point {k}: expected [u, v] in pixels, found {value!r}")
             points[k] = [float(value[0]), float(value[1])]
         out[view] = points
@@ -278,7 +281,8 @@ class Studio:
         with self.work:
             start = time.perf_counter()
             textured = photo_texture(fitted.face, fitted.pair, photos.front_image, photos.side_image,
-                                     front_mask=photos.face_mask(), side_mask=photos.side_silhouette)
+                                     front_mask=self.photos["front"].mask,  # the page's points move no mesh landmark
+                                     side_mask=photos.side_silhouette)
             with one_commit():  # the head and both photos' points: all new, or none
                 mesh, fdp = write_face(textured, self.outputs.mesh, self.outputs.fdp)
                 written = [str(mesh), str(fdp)]
