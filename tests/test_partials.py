@@ -129,3 +129,35 @@ def test_one_writer_a_file(tmp_path):
         writer.stdin.close()
         writer.wait()
     partials.drop_partial(partials.claim_partial(tmp_path / "out.mp4", exclusive=True))  # free once it is gone
+
+
+def test_without_locks_the_name_and_the_age_decide(tmp_path, monkeypatch):
+    """A file system without flock: a dead run's partial still goes, and it blocks no writer."""
+    import fcntl
+
+    from fapplayer import partials
+
+    stale = dead_runs_partial(tmp_path / "out.mp4")
+
+    def no_locks(fd, operation):
+        raise OSError(95, "Operation not supported")
+
+    monkeypatch.setattr(fcntl, "flock", no_locks)
+    partials.drop_partial(partials.claim_partial(tmp_path / "out.mp4", exclusive=True))  # the dead one is no writer
+    assert partials.remove_stale_partials(tmp_path) == [stale] and list(tmp_path.iterdir()) == []
+
+
+def test_claims_are_ordered_by_the_time_their_names_carry(tmp_path):
+    """An older run that keeps writing (its file's times move on) still comes first."""
+    from fapplayer import partials
+
+    first = partials.claim_partial(tmp_path / "a.mp4")
+    time.sleep(0.01)
+    second = partials.claim_partial(tmp_path / "a.mp4")
+    try:
+        first.write_bytes(b"written after the second claim")
+        a, b = partials.parse_partial(first.name), partials.parse_partial(second.name)
+        assert a.claimed < b.claimed <= time.time() * 1000 and abs(b.claimed - time.time() * 1000) < 60_000
+    finally:
+        partials.drop_partial(first)
+        partials.drop_partial(second)

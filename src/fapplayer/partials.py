@@ -19,13 +19,16 @@ from .stopping import add_cleanup, raise_if_stopped
 # A partial name is `.STEM.partial-SPACE-PID-TOKEN.SUFFIX`: SPACE names the process's PID space
 # (host, boot and PID namespace, hashed), TOKEN is random and ends in a check over SPACE, PID and
 # the random part, so a user's `.notes.partial-2023-12` never passes for one of ours however it
-# is shaped. While a partial is written, its writer holds an advisory lock (flock) on it. It is
-# removed by another run only when provably dead: the lock is free, and either it was written
-# in this PID space by a process that is gone, or nothing touched it for STALE_SECONDS (another
-# host or container: its PID means nothing here, and a lock over NFS may be lost when a
-# process closes a second descriptor of the file).
+# is shaped; the token starts with the claim's time (milliseconds, hex), which orders claims of
+# one target (a file's times change as it is written). While a partial is written, its writer
+# holds an advisory lock (flock) on it. It is removed by another run only when provably dead:
+# the lock is free (or, on a file system without locks, cannot be asked), and either it was
+# written in this PID space by a process that is gone, or nothing touched it for STALE_SECONDS
+# (another host or container: its PID means nothing here, and a lock over NFS may be lost when
+# a process closes a second descriptor of the file).
 _PARTIAL = re.compile(r"\.(?P<stem>.*)\.partial-(?P<space>[0-9a-f]{8})-(?P<pid>[1-9][0-9]{0,9})-"
-                      r"(?P<rand>[0-9a-f]{10})(?P<check>[0-9a-f]{6})(?P<rest>(?:\..*)?)", re.DOTALL)
+                      r"(?P<rand>(?P<claimed>[0-9a-f]{11})[0-9a-f]{5})(?P<check>[0-9a-f]{6})(?P<rest>(?:\..*)?)",
+                      re.DOTALL)
 #: A partial of another PID space (host, container) is removed only when untouched this long.
 STALE_SECONDS = 24 * 3600.0
 _space: list[str] = []
@@ -62,12 +65,14 @@ def _check(space: str, pid: int, rand: str) -> str:
 
 @dataclass(frozen=True)
 class PartialName:
-    """What a partial file's name says: the target's stem, its writer's PID space and PID, the rest of the name."""
+    """What a partial file's name says: the target's stem, its writer's PID space and PID, the rest
+    of the name, and when it was claimed (milliseconds since the epoch)."""
 
     stem: str
     space: str
     pid: int
     rest: str
+    claimed: int = 0
 
     @property
     def ours_here(self) -> bool:
@@ -80,7 +85,7 @@ def parse_partial(name: str) -> PartialName | None:
     m = _PARTIAL.fullmatch(name)
     if m is None or _check(m["space"], int(m["pid"]), m["rand"]) != m["check"]:
         return None
-    return PartialName(m["stem"], m["space"], int(m["pid"]), m["rest"])
+    return PartialName(m["stem"], m["space"], int(m["pid"]), m["rest"], int(m["claimed"], 16))
 
 
 def _alive(pid: int) -> bool:
@@ -120,6 +125,19 @@ def _locked(path: str, folder: bool) -> bool | None:
     return False
 
 
+def _writer_alive(path: str, name: PartialName, st: os.stat_result, now: float) -> bool:
+    """Whether a live run may still be writing the partial at `path` (see the scheme above)."""
+    import stat as st_mod
+
+    locked = _locked(path, st_mod.S_ISDIR(st.st_mode))
+    if locked is not None:
+        return locked
+    # No lock to ask (a file system without them, another user's unreadable file): the name and the age tell.
+    if name.space == pid_space():
+        return _alive(name.pid)
+    return now - st.st_mtime <= STALE_SECONDS
+
+
 def _is_dead(entry: os.DirEntry, name: PartialName, now: float) -> bool:
     """Whether the partial `entry` is provably abandoned (see the scheme above)."""
     if name.ours_here or entry.path in _live:
@@ -130,10 +148,9 @@ def _is_dead(entry: os.DirEntry, name: PartialName, now: float) -> bool:
         return False
     import stat as st_mod
 
-    folder = st_mod.S_ISDIR(st.st_mode)
-    if not (folder or st_mod.S_ISREG(st.st_mode)):
+    if not (st_mod.S_ISDIR(st.st_mode) or st_mod.S_ISREG(st.st_mode)):
         return False  # a link or a device with our kind of name: not something we made
-    if _locked(entry.path, folder) is not False:
+    if _writer_alive(entry.path, name, st, now):
         return False
     if name.space == pid_space() and not _alive(name.pid):
         return True
@@ -197,9 +214,11 @@ def partial_path(path: str | os.PathLike) -> Path:
     Use `claim_partial` for a partial that is written: it is created and locked at once.
     """
     import secrets
+    import time
 
     p = Path(path)
-    space, pid, rand = pid_space(), os.getpid(), secrets.token_hex(5)
+    space, pid = pid_space(), os.getpid()
+    rand = f"{time.time_ns() // 1_000_000 % 16 ** 11:011x}{secrets.token_hex(3)[:5]}"
     return p.with_name(f".{_stem(p)}.partial-{space}-{pid}-{rand}{_check(space, pid, rand)}{p.suffix}")
 
 
@@ -234,7 +253,7 @@ def claim_partial(path: str | os.PathLike, *, folder: bool = False, exclusive: b
     try:
         fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except OSError:
-        pass  # a file system without locks: the name and the age still tell
+        pass  # a file system without locks: the name and the age still tell (_writer_alive)
     _live[str(tmp)] = fd
     if exclusive:
         other = _older_writer(p, tmp)
@@ -247,25 +266,30 @@ def claim_partial(path: str | os.PathLike, *, folder: bool = False, exclusive: b
 
 
 def _older_writer(path: Path, mine: Path) -> str | None:
-    """The name of a live partial of `path` claimed before `mine` by another process, if any."""
+    """The name of a live partial of `path` claimed before `mine` by another process, if any.
+
+    Claims are ordered by the time their names carry, then by name: every run sees one order, so
+    exactly one of any set of runs claiming at once writes."""
+    import time
+
     stem = _stem(path)
     try:
         entries = [e for e in os.scandir(path.parent) if e.name.startswith(f".{stem}.partial-")]
-        me = os.stat(mine)
     except OSError:
         return None
-    key_mine = (me.st_ctime_ns, mine.name)
+    key_mine = (parse_partial(mine.name).claimed, mine.name)
+    now = time.time()
     for entry in entries:
         name = parse_partial(entry.name)
         if name is None or name.stem != stem or entry.path in _live or name.rest != path.suffix:
             continue
-        if name.ours_here:
+        if name.ours_here or (name.claimed, entry.name) >= key_mine:
             continue
         try:
             st = entry.stat(follow_symlinks=False)
         except OSError:
             continue
-        if (st.st_ctime_ns, entry.name) < key_mine and _locked(entry.path, False) is not False:
+        if _writer_alive(entry.path, name, st, now):
             return entry.name
     return None
 
