@@ -295,3 +295,22 @@ def test_renders_of_a_person_give_their_head_through_outlines_and_cameras():
     assert fit.fit.shape_change <= SHAPE_BOUND
     for k in ("3.7", "9.3", "8.4"):  # the fitted head lies over the render where it was seen
         assert np.linalg.norm(fit.pair.front(fit.face.feature_point(k)[None])[0] - front[k]) < 1.0
+
+
+def test_a_photo_is_read_upright_as_its_exif_orientation_says(tmp_path):
+    """A phone stores an upright photo sideways with an orientation tag (6: turn 90 degrees clockwise)."""
+    from PIL import Image
+
+    from fapplayer.fit.personalise import read_photo
+
+    stored = Image.new("RGB", (40, 20), (200, 150, 120))
+    stored.paste((255, 0, 0), (0, 0, 8, 8))  # the top left corner as stored
+    exif = Image.Exif()
+    exif[0x0112] = 6
+    exif[0x920A] = 4.2  # a focal length, kept for the camera
+    stored.save(tmp_path / "phone.jpg", exif=exif, quality=95)
+    photo = read_photo(tmp_path / "phone.jpg")
+    assert photo.size == (20, 40)
+    r, g, b = photo.getpixel((16, 3))  # stored top left, shown top right
+    assert r > 200 and g < 100 and b < 100
+    assert photo.info["exif"]  # kept for the camera's focal length

@@ -14,6 +14,7 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -23,6 +24,8 @@ from ..face.model import FaceModel
 from .cameras import Camera, photo_camera
 from .landmarks import MESH_POINTS, PhotoPoints
 
+if TYPE_CHECKING:
+    from PIL import Image
 
 
 @dataclass
@@ -156,13 +159,18 @@ def read_mesh_landmarks(path: str | Path) -> np.ndarray | None:
     return np.array(rows)
 
 
-def read_photo(path: str | Path):
-    """A photo as an RGB PIL image (a missing, unreadable or too large file is an error); its EXIF is kept."""
+def read_photo(path: str | Path) -> Image.Image:
+    """A photo as an RGB PIL image, upright as its EXIF orientation says (a missing, unreadable or
+    too large file is an error); its EXIF is kept."""
+    from PIL import ImageOps
+
     from ..images import open_image
 
     image = open_image(Path(path), "photo", FaceFormatError)  # bounded before decoding
-    rgb = image.convert("RGB")
-    rgb.info["exif"] = image.info.get("exif", b"")  # the camera's focal length (cameras.photo_camera)
+    exif = image.info.get("exif", b"")
+    # A phone stores an upright photo sideways with an orientation tag: the face is found upright.
+    rgb = ImageOps.exif_transpose(image).convert("RGB")
+    rgb.info["exif"] = exif  # the camera's focal length (cameras.photo_camera; a turn keeps the diagonal)
     return rgb
 
 
