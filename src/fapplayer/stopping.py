@@ -16,9 +16,9 @@ over samples, and an exception there is lost), in a library that swallowed the s
 threading code that an exception raised at a random point leaves inconsistent. So the command
 line also gives a deadline (`watch(deadline=...)`): if the run has not ended that long after the
 signal, a watchdog thread ends it (`hard_stop`): the clean-ups registered with `add_cleanup` run
-(files.py removes this process's partial files and the folders made for them), the one
+(partials.py removes this process's partial files and the folders made for them), the one
 `error:` line is printed, and the process exits 128 + N; its children die with it
-(`dies_with_parent`). Within `deferred()` a signal is only recorded, for code that polls
+(`child_dying_with_parent`, `die_with_parent`). Within `deferred()` a signal is only recorded, for code that polls
 `stopped_by()` where an exception cannot be raised (a C library's callback).
 
 Nothing is recorded unless the handlers are installed (`watch`: the command line, and a batch
@@ -183,11 +183,29 @@ def die_with_parent(parent: int, signum: int = signal.SIGKILL) -> None:
         os._exit(128 + int(signum))
 
 
+def child_dying_with_parent(args: list[str], signum: int = signal.SIGKILL) -> dict:
+    """subprocess's arguments (`args`, maybe `preexec_fn`) that start the command `args` so that it
+    dies with this process.
+
+    Through util-linux's `setpriv --pdeathsig` where it is installed (Debian has it): no Python
+    runs between the fork and the exec, which in a parent with threads (the rasteriser's, the
+    player's) could wait forever on a lock another thread held at the fork. Elsewhere a
+    `preexec_fn` (`dies_with_parent`), the one way left.
+    """
+    import shutil
+
+    setpriv = shutil.which("setpriv")
+    if setpriv is not None:
+        return {"args": [setpriv, "--pdeathsig", signal.Signals(signum).name[3:], "--", *args]}
+    return {"args": list(args), "preexec_fn": dies_with_parent(signum)}
+
+
 def dies_with_parent(signum: int = signal.SIGKILL):
     """A `preexec_fn` for subprocess: the child dies with this process (`die_with_parent`); None where it cannot.
 
-    ffmpeg starts this way: a SIGKILL of its parent leaves no process that lives on (the next run
-    removes the partial files they leave, partials.remove_stale_partials).
+    ffmpeg starts this way where setpriv is missing (`child_dying_with_parent`): a SIGKILL of its
+    parent leaves no process that lives on (the next run removes the partial files they leave,
+    partials.remove_stale_partials).
     """
     import os
 

@@ -48,7 +48,7 @@ def _stop_now(signum, frame) -> None:
 
     Not unwound: an exception raised at a random point of the worker (inside a queue's lock, a
     C library's callback) could leave it hung, the parent waiting on it. Its ffmpeg dies with it
-    (stopping.dies_with_parent); nothing else of a worker outlives a job.
+    (stopping.child_dying_with_parent); nothing else of a worker outlives a job.
     """
     from ..stopping import hard_stop
 
