@@ -35,7 +35,7 @@ import warnings
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from ..errors import write_failure
+from ..errors import FapplayerError, read_input, write_failure
 from ..files import write_text
 from ..output.probe import probe_video
 from .items import BatchItem
@@ -138,6 +138,11 @@ def _valid_record(r) -> bool:
     return all(isinstance(x, list) and len(x) == 3 and isinstance(x[0], str) for x in r.get("inputs", []))
 
 
+def _not_through_links(path: str, flags: int) -> int:
+    # The journal is appended to in place: a symbolic link of its name must not take the records elsewhere.
+    return os.open(path, flags | os.O_NOFOLLOW | os.O_CLOEXEC, 0o666)
+
+
 def _set_aside(path: Path, why: str) -> None:
     aside = path.with_name(path.name + ".unreadable")
     try:
@@ -153,8 +158,6 @@ def read_report(path: Path) -> dict[str, dict]:
 
     A report that cannot be read is set aside with a warning (BatchWarning), and {} returned.
     """
-    from ..errors import FapplayerError, read_input
-
     records: dict[str, dict] = {}
     if os.path.lexists(path):
         try:
@@ -170,9 +173,8 @@ def read_report(path: Path) -> dict[str, dict]:
             records = {}
     journal = path.with_name(JOURNAL_NAME)
     try:
-        with open(journal, "rb") as fh:
-            lines = fh.read(1 << 30).splitlines()
-    except OSError:
+        lines = read_input(journal, FapplayerError, "a batch journal", limit=1 << 30).splitlines()
+    except FapplayerError:  # none (the batch ended, or never wrote one), or not a file we wrote
         lines = []
     for raw in lines:
         try:
@@ -242,7 +244,7 @@ class BatchReport:
         """Record one finished item: a journal line, and a compaction when it is due."""
         line = json.dumps(status.to_json(), ensure_ascii=False) + "\n"
         try:
-            with open(self.journal, "a", encoding="utf-8") as fh:
+            with open(self.journal, "a", encoding="utf-8", opener=_not_through_links) as fh:
                 fh.write(line)
         except OSError as exc:  # a full disk: one line naming the journal (the batch stops, its state written)
             raise write_failure(exc, self.journal) from None

@@ -10,9 +10,8 @@ from dataclasses import replace
 from pathlib import Path
 
 from ..cores import usable_core_count
-from ..errors import FapplayerError, read_input
+from ..errors import FapplayerError, read_input, write_failure
 from ..partials import make_parents, remove_made, remove_stale_partials_of
-from ..errors import write_failure
 from ..output.progress import Progress
 from ..stopping import add_cleanup, remove_cleanup, stopped_by, watch
 from .items import BatchItem, check_items
@@ -212,7 +211,6 @@ def render_many(
     processes, per_process = choose_split(jobs=jobs, threads=threads)
     report_path = outdir / REPORT_NAME
     check_items(items, outdir, [report_path, report_path.with_name(JOURNAL_NAME)])
-    made = make_parents(outdir / "x")
     for note in split_warnings(processes, per_process) if scheduler is None else []:
         warnings.warn(note, BatchWarning, stacklevel=2)
     if scheduler is not None:
@@ -228,7 +226,7 @@ def render_many(
 
         runner = LocalPool(processes, per_process)
         description = {"scheduler": "local pool", "processes": processes, "threads": per_process}
-
+    made = make_parents(outdir / "x")  # after the runner, which may still be refused (no distributed)
     try:
         with _outdir_lock(outdir), watch():  # SIGTERM and SIGHUP stop a batch as Ctrl-C does
             made = []
