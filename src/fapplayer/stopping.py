@@ -27,7 +27,7 @@ run from Python), so the rest of the Python API is unaffected.
 from __future__ import annotations
 
 import signal
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 
 #: Signals that stop a run the way Ctrl-C does.
@@ -75,19 +75,19 @@ def _watchdog(fired, done, seconds: float, report) -> None:
         hard_stop(_stopped_by[0], report)
 
 
-def add_cleanup(cleanup) -> None:
+def add_cleanup(cleanup: Callable[[], object]) -> None:
     """Have `hard_stop` call `cleanup()` (once registered, for the process's life)."""
     if cleanup not in _cleanups:
         _cleanups.append(cleanup)
 
 
-def remove_cleanup(cleanup) -> None:
+def remove_cleanup(cleanup: Callable[[], object]) -> None:
     """Forget a clean-up `add_cleanup` registered."""
     if cleanup in _cleanups:
         _cleanups.remove(cleanup)
 
 
-def hard_stop(signum: int, report=None) -> None:
+def hard_stop(signum: int, report: Callable[[int], object] | None = None) -> None:
     """End the process now, exit status 128 + `signum`: the registered clean-ups first, then `report(signum)`."""
     import os
     import sys
@@ -119,7 +119,7 @@ def deferred() -> Iterator[None]:
 
 
 @contextmanager
-def watch(deadline: float | None = None, report=None) -> Iterator[None]:
+def watch(deadline: float | None = None, report: Callable[[int], object] | None = None) -> Iterator[None]:
     """Within the block, stop signals raise `Stopped` and are remembered (main thread only; else nothing).
 
     `deadline`: seconds after a signal by which the run must have left the block; past it,
@@ -200,7 +200,7 @@ def child_dying_with_parent(args: list[str], signum: int = signal.SIGKILL) -> di
     return {"args": list(args), "preexec_fn": dies_with_parent(signum)}
 
 
-def dies_with_parent(signum: int = signal.SIGKILL):
+def dies_with_parent(signum: int = signal.SIGKILL) -> Callable[[], None] | None:
     """A `preexec_fn` for subprocess: the child dies with this process (`die_with_parent`); None where it cannot.
 
     ffmpeg starts this way where setpriv is missing (`child_dying_with_parent`): a SIGKILL of its

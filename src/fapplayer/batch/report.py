@@ -101,7 +101,7 @@ def item_settings(item: BatchItem, stream_bytes: bytes) -> dict:
     }))
 
 
-def face_inputs(face) -> tuple[list, list]:
+def face_source_stats(face) -> tuple[list, list]:
     """(inputs, absent) of a loaded face for its record: each file it was read from with its size and time,
     and the files its loading looked for and did not find."""
     inputs = []

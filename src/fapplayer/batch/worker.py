@@ -142,7 +142,7 @@ def render_job(job: Job) -> dict:
 def _play(job: Job) -> dict:
     from ..play.player import play
     from ..stream import parse_fap
-    from .report import face_inputs
+    from .report import face_source_stats
 
     animator = _animator(job.face, job.fdp)
     renderer = _kept_renderer(animator.face, job)
@@ -172,7 +172,7 @@ def _play(job: Job) -> dict:
     finally:
         if _renderer and _renderer[0] is renderer:
             renderer.release()  # the next job may run in another thread (Dask)
-    inputs, absent = face_inputs(animator.face)
+    inputs, absent = face_source_stats(animator.face)
     status = {"status": "ok", "frames": result.frames_written, "frames_rendered": result.frames_rendered,
               "warnings": result.warnings, "inputs": inputs, "absent": absent}
     if video is not None:

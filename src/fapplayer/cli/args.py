@@ -142,3 +142,27 @@ def batch_items(args: argparse.Namespace) -> list:
     return items
 
 
+def read_text_argument(text: str) -> str:
+    """The text to say: the argument, or standard input for "-" (UTF-8, or UTF-16 with its BOM); bad bytes are one error."""
+    import sys
+
+    from ..errors import MAX_INPUT_BYTES, SpeechError
+
+    where = "the text"
+    if text == "-":
+        data = sys.stdin.buffer.read(MAX_INPUT_BYTES + 1)
+        if len(data) > MAX_INPUT_BYTES:
+            raise SpeechError(f"too long for a text to say: over {MAX_INPUT_BYTES // 2 ** 20} MiB", "<stdin>")
+        where = "standard input"
+        encoding = "utf-16" if data.startswith((b"\xff\xfe", b"\xfe\xff")) else "utf-8-sig"
+        try:
+            return data.decode(encoding)
+        except UnicodeDecodeError as exc:
+            line = data.count(b"\n", 0, exc.start) + 1
+            raise SpeechError(f"expected UTF-8 text (or UTF-16 with a byte-order mark), found byte "
+                              f"0x{data[exc.start]:02x} at byte {exc.start + 1}", "<stdin>", line) from None
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError as exc:  # bytes that were not UTF-8 reach argv as lone surrogates
+        raise SpeechError(f"{where} is not UTF-8: character {exc.start + 1} of it cannot be read") from None
+    return text

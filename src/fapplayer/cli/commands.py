@@ -11,7 +11,7 @@ import sys
 
 from ..errors import FaceFormatError, FapplayerError
 from ..options import check_fps, parse_color, parse_size, parse_values
-from .args import batch_items, face_from_args, face_inputs, loaded_face_inputs, parse_expression
+from .args import batch_items, face_from_args, face_inputs, loaded_face_inputs, parse_expression, read_text_argument
 
 #: Seconds a save of the `fit --interactive` page may take to unwind after Ctrl-C (within the
 #: command's stop deadline, cli.STOP_DEADLINES): its partial files go before the process ends.
@@ -369,28 +369,6 @@ def say(args: argparse.Namespace) -> int:
         print(f"wrote {result.output}{kept}: {spoken.duration:.2f} s of speech ({spoken.language}, "
               f"{len(spoken.phones)} phones), {result.frames_written} frames at {result.fps:g} fps", file=sys.stderr)
     return 0
-
-
-def read_text_argument(text: str) -> str:
-    """The text to say: the argument, or standard input for "-" (UTF-8, or UTF-16 with its BOM); bad bytes are one error."""
-    from ..errors import SpeechError
-
-    where = "the text"
-    if text == "-":
-        data = sys.stdin.buffer.read()
-        where = "standard input"
-        encoding = "utf-16" if data.startswith((b"\xff\xfe", b"\xfe\xff")) else "utf-8-sig"
-        try:
-            return data.decode(encoding)
-        except UnicodeDecodeError as exc:
-            line = data.count(b"\n", 0, exc.start) + 1
-            raise SpeechError(f"expected UTF-8 text (or UTF-16 with a byte-order mark), found byte "
-                              f"0x{data[exc.start]:02x} at byte {exc.start + 1}", "<stdin>", line) from None
-    try:
-        text.encode("utf-8")
-    except UnicodeEncodeError as exc:  # bytes that were not UTF-8 reach argv as lone surrogates
-        raise SpeechError(f"{where} is not UTF-8: byte {exc.start + 1} of it cannot be read") from None
-    return text
 
 
 def visemes(args: argparse.Namespace) -> int:

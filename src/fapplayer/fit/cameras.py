@@ -15,8 +15,12 @@ equivalent), or is given, or defaults to DEFAULT_FOCAL times the picture's diago
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from PIL import Image
 
 #: A photo's focal length when neither its EXIF nor the caller gives one, times its diagonal in
 #: pixels: 2.0 is an 87 mm lens on 35 mm film, a portrait lens (a phone's main camera is 0.6,
@@ -50,7 +54,7 @@ class Camera:
         return c + (uv - c) / (1.0 - np.asarray(depth, float).reshape(-1, 1) / self.focal)
 
 
-def photo_camera(image, focal: float | None = None) -> Camera:
+def photo_camera(image: Image.Image, focal: float | None = None) -> Camera:
     """The camera of a photo (a PIL image): `focal` (pixels) if given, else from its EXIF
     (FocalLengthIn35mmFilm), else DEFAULT_FOCAL times its diagonal; the centre is the picture's."""
     width, height = image.size

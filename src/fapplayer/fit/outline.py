@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..face.model import FaceModel
+from ..face.model import FaceModel, FacePart
 from .targets import eye_separation
 
 
@@ -41,7 +41,7 @@ def on_outline(points: np.ndarray, cell: float) -> np.ndarray:
     return ndimage.distance_transform_edt(~edge)[ij[:, 0], ij[:, 1]] <= 1.0
 
 
-def near_cut(part, es: float) -> np.ndarray:
+def near_cut(part: FacePart, es: float) -> np.ndarray:
     """(n,) bool: vertices of a part within half an eye distance of its mesh's border (the built-in
     head ends at the shoulders: that edge is no outline of a person)."""
     from scipy.spatial import cKDTree
@@ -55,7 +55,7 @@ def near_cut(part, es: float) -> np.ndarray:
     return distance < 0.5 * es
 
 
-def rim_outline(part, vertices: np.ndarray, to_camera: np.ndarray, pixels: np.ndarray, allowed: np.ndarray,
+def rim_outline(part: FacePart, vertices: np.ndarray, to_camera: np.ndarray, pixels: np.ndarray, allowed: np.ndarray,
                 cell: float) -> np.ndarray:
     """Vertices of `part` (at `vertices`, pixel space) on its outline in a photo: on the rim, where
     the surface turns from facing the camera to facing away (`to_camera` (n, 3) from each vertex

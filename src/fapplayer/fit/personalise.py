@@ -58,7 +58,8 @@ def given_points(points: dict, mesh: np.ndarray | None = None, facing: float | N
     return PhotoPoints(points, {k: "given" for k in points}, mesh=mesh, facing=facing)
 
 
-def find_points(front_image, side_image=None, *, front_path=None, side_path=None,
+def find_points(front_image: Image.Image, side_image: Image.Image | None = None, *,
+                front_path: str | Path | None = None, side_path: str | Path | None = None,
                 front_given: PhotoPoints | None = None, side_given: PhotoPoints | None = None,
                 focal: float | None = None) -> Photos:
     """The points on the photos: found (the photos extra; the side photo's from its
@@ -103,6 +104,7 @@ class Personal:
 
     @property
     def warnings(self) -> list[str]:
+        """What the photos and the fit warned of, each once."""
         return list(dict.fromkeys(self.photos.warnings + self.fit.warnings))
 
     def points_json(self, view: str) -> dict:
@@ -116,7 +118,7 @@ class Personal:
                              facing=side.facing)
         return placed.as_json()
 
-    def save(self, mesh_path, fdp_path=None, *, points: bool = True) -> list[Path]:
+    def save(self, mesh_path: str | Path, fdp_path: str | Path | None = None, *, points: bool = True) -> list[Path]:
         """Write the head (.glb, .gltf or .obj) and its JSON FDP, and, with `points`, the photos'
         points beside it as STEM.front.json and STEM.side.json; returns the paths written."""
         from ..face.io import write_face
@@ -131,7 +133,7 @@ class Personal:
         return written
 
 
-def points_files(mesh_path, side: bool) -> dict[str, Path]:
+def points_files(mesh_path: str | Path, side: bool) -> dict[str, Path]:
     """Where `Personal.save` writes the photos' points: {"front": STEM.front.json[, "side": ...]}."""
     mesh_path = Path(mesh_path)
     stem = mesh_path.with_name(mesh_path.stem)
@@ -174,7 +176,7 @@ def read_photo(path: str | Path) -> Image.Image:
     return rgb
 
 
-def read_points(path) -> PhotoPoints:
+def read_points(path: str | Path) -> PhotoPoints:
     """A points file (STEM.front.json, STEM.side.json, or {"2.1": [u, v], ...}) as given points."""
     points = read_landmarks(path)  # says what is wrong with the file, first
     doc = read_json(Path(path), "landmark")
@@ -182,7 +184,8 @@ def read_points(path) -> PhotoPoints:
     return given_points(points, read_mesh_landmarks(path), facing)
 
 
-def personalise(photos: Photos, *, face: FaceModel | None = None, modes=None, identity: bool = True,
+def personalise(photos: Photos, *, face: FaceModel | None = None, modes: np.ndarray | None = None,
+                identity: bool = True,
                 head_outline: bool = False, dffd: bool = True, texture: bool = True, name: str | None = None
                 ) -> Personal:
     """The head fitted to the photos (photos.fit_photos) and textured from them (texture.py).

@@ -19,7 +19,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from typing import TYPE_CHECKING
+
 import numpy as np
+
+if TYPE_CHECKING:
+    from .cameras import Camera
+    from .outline import Outline
 
 
 @dataclass(frozen=True)
@@ -67,7 +73,7 @@ def similarity_2d(source: np.ndarray, target: np.ndarray, weights: np.ndarray | 
     w = w / w.sum()
     mu_s, mu_t = w @ src, w @ dst
     x, y = src - mu_s, dst - mu_t
-    # With complex numbers: minimise |z y_complex - x_complex|, z = a e^{i theta}.
+    # With complex numbers: minimise the weighted |z x_complex - y_complex|, z = a e^{i theta}.
     xs, ys = x[:, 0] + 1j * x[:, 1], y[:, 0] + 1j * y[:, 1]
     z = np.sum(w * np.conj(xs) * ys) / max(float(np.sum(w * np.abs(xs) ** 2)), 1e-300)
     a, theta = (float(np.abs(z)), float(np.angle(z))) if turn else (max(float(z.real), 1e-12), 0.0)
@@ -76,15 +82,17 @@ def similarity_2d(source: np.ndarray, target: np.ndarray, weights: np.ndarray | 
     return a, theta, mu_t - a * turn @ mu_s
 
 
-def refine(view: SideView, model_m: np.ndarray, across: np.ndarray, outline, camera, reach: float, *,
-           named_m=None, named_across=None, named_px=None, named_weight=None, rounds: int = 12,
+def refine(view: SideView, model_m: np.ndarray, across: np.ndarray, outline: Outline | None, camera: Camera,
+           reach: float, *, named_m: np.ndarray | None = None, named_across: np.ndarray | None = None,
+           named_px: np.ndarray | None = None, named_weight: np.ndarray | float | None = None, rounds: int = 12,
            turn: bool = False) -> tuple[SideView, float]:
     """`view` improved by iterative closest points: the profile coordinates `model_m` (n, 2) of
     the head's profile curve onto the outline (photos.Outline), and `named_m` (k, 2) onto
     side-photo pixels `named_px`. `across` (n,) and `named_across` (k,) are the points' depths
     towards the side camera from the head's centre, in front pixels, for `camera`'s
     perspective; `reach` (side pixels) the farthest match. Returns the view and the mean
-    distance (side pixels, each capped at `reach`) of the curve from the outline. The nod stays
+    distance (side pixels, each capped at `reach`) of the curve from the outline, as measured in
+    the last round, before its own small update (the rounds end when a view moves no more). The nod stays
     as it is unless `turn` (a start is found without one: the curve alone would fit it to any
     difference of shape)."""
     has_named = named_m is not None and len(named_m)
@@ -120,7 +128,7 @@ def refine(view: SideView, model_m: np.ndarray, across: np.ndarray, outline, cam
 
 
 def register(model_m: np.ndarray, across: np.ndarray, nose_m: np.ndarray, nose_px: np.ndarray, top_m: float,
-             top_px: float, sign: float, outline, camera, reach: float) -> SideView:
+             top_px: float, sign: float, outline: Outline | None, camera: Camera, reach: float) -> SideView:
     """The side view that best lays the head's profile curve `model_m` on the outline, tried from
     the nose tip (`nose_m` on the head, `nose_px` on the photo) at scales around the one that
     makes the head's top (`top_m`, profile coordinate -y, and `top_px`, a row) meet the outline's

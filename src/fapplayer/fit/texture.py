@@ -11,11 +11,18 @@ colour, fills in.
 """
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..face.model import FaceModel, FacePart
+
+if TYPE_CHECKING:
+    from PIL import Image
+
+    from .cameras import PhotoPair
 
 FALLBACK_WEIGHT = 0.05  # the head's own albedo against a photo's full weight of 1
 #: Taking a photo's shading out multiplies a colour by at most this, or divides it by as much,
@@ -177,7 +184,8 @@ def unshaded(colours: np.ndarray, normals: np.ndarray, coefficients: np.ndarray 
     return colours * factor[:, None]
 
 
-def depth_buffer(face: FaceModel, pose: np.ndarray, project, shape: tuple[int, int], cell: float) -> np.ndarray:
+def depth_buffer(face: FaceModel, pose: np.ndarray, project: Callable[[np.ndarray], np.ndarray], shape: tuple[int, int],
+                 cell: float) -> np.ndarray:
     """(rows, cols) the nearest distance to the camera at `pose` of the drawn parts of `face` (the
     lashes aside: strands, not a surface), on a grid of `cell`-pixel squares over a picture of
     `shape` (h, w); `project` maps face-frame points to its pixels. Each triangle is sampled
@@ -285,7 +293,8 @@ def _extent(mask: np.ndarray | None, default: float) -> float:
     return default if mask is None or not np.any(mask) else float(np.sqrt(np.count_nonzero(mask)))
 
 
-def photo_texture(face: FaceModel, pair, front_image, side_image, *, size: tuple[int, int] = (1024, 512),
+def photo_texture(face: FaceModel, pair: PhotoPair, front_image: Image.Image, side_image: Image.Image | None, *,
+                  size: tuple[int, int] = (1024, 512),
                   front_mask: np.ndarray | None = None, side_mask: np.ndarray | None = None,
                   remove_shading: bool = True) -> FaceModel:
     """`face` (fitted, in the pose `pair` gives it) with each skin part (the mouth cavity aside)

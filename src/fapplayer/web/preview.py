@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import json
 import struct
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -33,7 +33,9 @@ import numpy as np
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
-    from ..face import FaceModel
+    import scipy.sparse as sp
+
+    from ..face import FaceModel, FacePart
     from ..fit.photos import PhotoFit
 
 MAGIC = b"FAPP"
@@ -102,7 +104,7 @@ class Topology:
         return pack({"parts": self.parts, "vertices": self.n_vertices}, self.arrays)
 
 
-def photo_part(part) -> bool:
+def photo_part(part: FacePart) -> bool:
     """Whether the photos texture this part (skin but the mouth's inside), as photo_texture does."""
     return part.role == "skin" and "mouth_cavity" not in part.regions and len(part.faces) > 0
 
@@ -130,7 +132,7 @@ def topology(face: FaceModel) -> Topology:
     return Topology(names, offsets, parts, arrays)
 
 
-def jacobian(project, point: np.ndarray, step: float) -> np.ndarray:
+def jacobian(project: Callable[[np.ndarray], np.ndarray], point: np.ndarray, step: float) -> np.ndarray:
     """(2, 3) the derivative of `project` ((n, 3) -> (n, 2) pixels) at `point`, by central differences."""
     offsets = np.concatenate([np.eye(3), -np.eye(3)]) * step
     pixels = np.asarray(project(point[None] + offsets), float)
@@ -146,7 +148,7 @@ def drag_maps(j_front: np.ndarray, j_side: np.ndarray | None) -> tuple[np.ndarra
     return front, side
 
 
-def influence(vertices: np.ndarray, controls: np.ndarray, margin: float = 0.5):
+def influence(vertices: np.ndarray, controls: np.ndarray, margin: float = 0.5) -> sp.csc_matrix:
     """(n, c) CSC: each vertex's Sibson coordinate for each control, the lattice's columns left out."""
     from ..dffd import bounding_lattice, sibson_coordinates
 

@@ -23,7 +23,7 @@ import json
 import math
 import threading
 import time
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from http import HTTPStatus
 from pathlib import Path
@@ -37,6 +37,7 @@ from .server import TYPES, LocalServer, Reply, refusal
 if TYPE_CHECKING:
     from ..face import FaceModel
     from ..fit.landmarks import PhotoPoints
+    from ..fit.personalise import Photos
     from ..fit.photos import PhotoFit
 
 VIEWS = ("front", "side")
@@ -95,7 +96,7 @@ class Outputs:
     points: dict[str, Path] = field(default_factory=dict)  # view -> STEM.VIEW.json
 
     @classmethod
-    def beside(cls, mesh: str | Path, fdp: str | Path | None, views) -> "Outputs":
+    def beside(cls, mesh: str | Path, fdp: str | Path | None, views: Sequence[str]) -> Outputs:
         """The outputs `fapplayer fit -o MESH` writes, the point files of `views` beside the mesh."""
         mesh = Path(mesh)
         stem = mesh.with_name(mesh.stem)
@@ -110,7 +111,7 @@ class Outputs:
         return {**named, **{f"the {v} photo's points": p for v, p in self.points.items()}}
 
 
-def read_points(data: bytes, views) -> dict[str, dict[str, list[float]]]:
+def posted_points(data: bytes, views: tuple[str, ...]) -> dict[str, dict[str, list[float]]]:
     """Posted points: JSON {"front": {"3.5": [u, v], ...}, "side": {...}}, checked; a bad one is a FapplayerError."""
     from ..mpeg4 import FEATURE_POINTS
 
@@ -177,7 +178,7 @@ class Studio:
         self.on_save: Callable[[dict], None] | None = None  # told what each save wrote (the command prints it)
         self.fitter = Fitter(self)
 
-    def edited(self, points: Mapping[str, Mapping[str, list[float]]]):
+    def edited(self, points: Mapping[str, Mapping[str, list[float]]]) -> Photos:
         """The session's photos with the page's points (a moved or added point counts as given)."""
         from dataclasses import replace
 
@@ -415,7 +416,7 @@ class StudioServer(LocalServer):
         if not 0 <= length <= MAX_POINTS_BYTES:
             return refusal(HTTPStatus.REQUEST_ENTITY_TOO_LARGE,
                            f"error: {length} bytes is more than a set of points of {MAX_POINTS_BYTES // 1024} kB")
-        points = read_points(read(), self.studio.views)
+        points = posted_points(read(), self.studio.views)
         self.studio.posted_key = points_key(points)
         if path == "/fit":
             generation, preview = self.studio.fitter.wait(self.studio.fitter.submit(points))
