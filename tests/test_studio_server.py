@@ -187,7 +187,7 @@ def test_interactive_refuses_an_output_that_is_an_input(tmp_path, capsys):
     assert "is the input --front-landmarks" in err
     assert (tmp_path / "me.front.json").read_text() == before and not (tmp_path / "me.glb").exists()
     err = cli_error(["fit", "--interactive", tmp_path / "me.front.json", "-o", tmp_path / "x.glb"], capsys)
-    assert "give either TARGETS.json or --front PHOTO" in err or "not TARGETS.json" in err
+    assert "--interactive adjusts points on photos" in err and "not TARGETS.json" in err
 
 
 def test_interactive_serves_until_ctrl_c(tmp_path):

@@ -43,12 +43,11 @@ def pid_space() -> str:
         import socket
 
         parts = [socket.gethostname()]
-        for name in ("/proc/sys/kernel/random/boot_id",):
-            try:
-                with open(name, encoding="ascii") as fh:
-                    parts.append(fh.read().strip())
-            except OSError:
-                parts.append("")
+        try:
+            with open("/proc/sys/kernel/random/boot_id", encoding="ascii") as fh:
+                parts.append(fh.read().strip())
+        except OSError:
+            parts.append("")
         try:
             parts.append(str(os.stat("/proc/self/ns/pid").st_ino))
         except OSError:
@@ -313,7 +312,8 @@ def commit_partial(tmp: str | os.PathLike, path: str | os.PathLike, *, after_sto
 def drop_partial(tmp: str | os.PathLike) -> None:
     """Remove a claimed partial (file or folder) and release it."""
     tmp = Path(tmp)
-    _remove(str(tmp)) if os.path.lexists(tmp) else None
+    if os.path.lexists(tmp):
+        _remove(str(tmp))
     _release(tmp)
 
 

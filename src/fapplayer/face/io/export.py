@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ...errors import FaceFormatError, OutputError
+from ...errors import FaceFormatError, OutputError, read_input
 from ...files import check_outputs, one_commit, write_bytes
 from .fdpjson import write_fdp_json
 from ..model import FaceModel
@@ -119,8 +119,8 @@ def _check_fdp_owner(fdp_path: Path, mesh_path: Path) -> None:
     if not fdp_path.is_file():
         return
     try:
-        owner = json.loads(fdp_path.read_bytes()[: 1 << 26]).get("mesh")
-    except (OSError, ValueError, AttributeError, RecursionError):
+        owner = json.loads(read_input(fdp_path, OutputError, "a JSON FDP", limit=1 << 26)).get("mesh")
+    except (OutputError, ValueError, AttributeError, RecursionError):
         return  # not one of ours: the check of the outputs already allows replacing it
     if not isinstance(owner, str):
         return

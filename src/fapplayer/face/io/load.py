@@ -1,6 +1,7 @@
 """`load_face`: one entry point over the mesh formats and FDP formats (like trimesh's `load`)."""
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
 from pathlib import Path
 
@@ -91,8 +92,12 @@ def read_fdp(path: str | Path) -> FdpSpec:
     """An FDP file, Xface XML or the project's JSON, told apart by content."""
     path = Path(path)
     check_input(path, FaceFormatError, "an FDP file")
-    with open(path, "rb") as fh:
-        head = fh.read(512).lstrip(b"\xef\xbb\xbf \t\r\n")
+    # Not blocking: a pipe put in the file's place since the check gives no bytes, not a hang.
+    with open(path, "rb", opener=lambda p, flags: os.open(p, flags | os.O_NONBLOCK)) as fh:
+        try:
+            head = (fh.read(512) or b"").lstrip(b"\xef\xbb\xbf \t\r\n")
+        except BlockingIOError:
+            head = b""
     if head.startswith(b"<"):
         from .xfdp import read_xfdp
         return read_xfdp(path)

@@ -128,7 +128,6 @@ def read_trimesh(path: str | Path) -> MeshFile:
     mesh_file = MeshFile(path=path, parts={})
     for what, ref in gltf_references(path):
         if not ref.exists():
-            mesh_file.absent.append(ref)
             raise FaceFormatError(f"the {what} it refers to is not there ({ref})", path)
         check_input(ref, FaceFormatError, f"the {what} of {path.name}", limit=MAX_MESH_BYTES)
         if what.startswith("image"):  # bounded before trimesh decodes it (and would drop it silently)
