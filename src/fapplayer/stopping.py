@@ -183,9 +183,9 @@ def die_with_parent(parent: int, signum: int = signal.SIGKILL) -> None:
         os._exit(128 + int(signum))
 
 
-def child_dying_with_parent(args: list[str], signum: int = signal.SIGKILL) -> dict:
-    """subprocess's arguments (`args`, maybe `preexec_fn`) that start the command `args` so that it
-    dies with this process.
+def child_dying_with_parent(args: list[str], signum: int = signal.SIGKILL) -> tuple[list[str], dict]:
+    """The command line and subprocess's keyword arguments (maybe `preexec_fn`) that start the
+    command `args` so that it dies with this process.
 
     Through util-linux's `setpriv --pdeathsig` where it is installed (Debian has it): no Python
     runs between the fork and the exec, which in a parent with threads (the rasteriser's, the
@@ -196,8 +196,8 @@ def child_dying_with_parent(args: list[str], signum: int = signal.SIGKILL) -> di
 
     setpriv = shutil.which("setpriv")
     if setpriv is not None:
-        return {"args": [setpriv, "--pdeathsig", signal.Signals(signum).name[3:], "--", *args]}
-    return {"args": list(args), "preexec_fn": dies_with_parent(signum)}
+        return [setpriv, "--pdeathsig", signal.Signals(signum).name[3:], "--", *args], {}
+    return list(args), {"preexec_fn": dies_with_parent(signum)}
 
 
 def dies_with_parent(signum: int = signal.SIGKILL) -> Callable[[], None] | None:

@@ -77,8 +77,8 @@ def audio_duration(path: str | os.PathLike) -> float:
         return frames / float(rate)
     from imageio_ffmpeg import get_ffmpeg_exe
 
-    proc = subprocess.run(**child_dying_with_parent([get_ffmpeg_exe(), "-hide_banner", "-i", str(p)]),
-                          capture_output=True, text=True)
+    cmd, dying = child_dying_with_parent([get_ffmpeg_exe(), "-hide_banner", "-i", str(p)])
+    proc = subprocess.run(cmd, capture_output=True, text=True, **dying)
     m = re.search(r"Duration: (\d+):(\d+):(\d+(?:\.\d+)?)", proc.stderr)
     if not m or "Audio:" not in proc.stderr:
         raise OutputError("not a readable audio file (expected a WAV with an audio stream)", p)
@@ -291,8 +291,9 @@ class Mp4Writer(FrameWriter):
         # ffmpeg runs niced and on the helpers' core (cores.py): on a CPU-only machine it shares
         # the cores with the software rasteriser, and should fill the gaps in its work rather
         # than slow it down.
-        self._ffmpeg = subprocess.Popen(**child_dying_with_parent(cmd), stdin=subprocess.PIPE,
-                                        stdout=subprocess.DEVNULL, stderr=self._stderr)
+        cmd, dying = child_dying_with_parent(cmd)
+        self._ffmpeg = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=self._stderr,
+                                        **dying)
         start_as_helper(self._ffmpeg.pid)
 
     def _encode(self, frame, repeat) -> None:
@@ -336,7 +337,8 @@ class Mp4Writer(FrameWriter):
         cmd = [get_ffmpeg_exe(), "-y", "-v", "error", "-i", str(self._tmp), "-i", str(self.audio),
                "-map", "0:v:0", "-map", "1:a:0", "-c:v", "copy", "-c:a", "aac", "-b:a", "160k",
                "-af", "apad", "-t", f"{video_seconds:.6f}", "-movflags", "+faststart", str(muxed)]
-        proc = subprocess.run(**child_dying_with_parent(cmd), capture_output=True, text=True)
+        cmd, dying = child_dying_with_parent(cmd)
+        proc = subprocess.run(cmd, capture_output=True, text=True, **dying)
         if proc.returncode != 0 or not muxed.is_file() or muxed.stat().st_size == 0:
             last = (proc.stderr.strip().splitlines() or ["no message"])[-1]
             # The output is what failed to be written (a full disk, most often); ffmpeg's own
