@@ -140,6 +140,19 @@ def test_points_no_fap_moves_follow_their_neighbours(anim):
     assert rise[1] > 0.3 * 200.0 * anim.face.fapu.IRISD
 
 
+def test_a_squeezed_lower_lid_draws_the_cheek_in_but_one_that_follows_the_gaze_up_does_not(anim):
+    fps = anim.face.feature_points
+    if "3.9" not in fps and "5.3" not in fps:
+        pytest.skip("no point 3.9 nor 5.3")
+    for p in ("3.9", "5.3"):
+        if p not in fps:
+            continue
+        squint = moved(anim, values(f21=200.0), p)  # the lower lid closes, the upper one stays
+        assert squint[0] < -0.1 * 200.0 * anim.face.fapu.IRISD, p  # in towards the nose (the face's -x)
+        look_up = moved(anim, values(f21=200.0, f19=-300.0), p)  # both lids go up with the gaze
+        assert abs(look_up[0]) < 0.02 * abs(squint[0]), p
+
+
 def test_the_shares_say_where_they_come_from():
     doc = json.loads(resources.files("fapplayer.animate").joinpath("data", "open_axes.json").read_text())
     assert len(doc["source"]["sha256"]) == 64 and doc["source"]["expressions"] == 36

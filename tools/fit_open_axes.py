@@ -45,6 +45,7 @@ GRIDS = {
     "corner_lip": [0.0, 0.3, 0.6, 0.9],
     "brow_spread": [0.0, 0.15, 0.3, 0.45],
     "squint_in": [0.0, 0.3, 0.6, 0.9, 1.2],
+    "squint_cheek": [0.0, 0.3, 0.6, 0.9],
 }
 ANATOMY = {
     "lip_outer_push": (0.95, "a lip pushed out goes forward as a body: the outer midpoint 0.95 as far as the inner one "

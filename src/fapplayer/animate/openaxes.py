@@ -52,9 +52,11 @@ expressions left out of the fit):
   vertical profile within 0.1 ES0) times its rise; a rising brow spreads out by `brow_spread` of
   its rise, a falling one is drawn in by `brow_draw` of its fall (the corrugator's pull, at 45
   degrees, anatomy: the sculpted set has no falling brow) and so meets its partner in a furrow.
-- **squint**: as a lower lid rises, its cheek edge (3.9) moves in towards the nose by
-  `squint_in` of the rise (the orbicularis closes towards the inner corner; the lid's margin
-  itself stays over its partner's, so that closing lids meet).
+- **squint**: a lower lid squeezed up (its rise less the upper lid's, when that rises too: a lid
+  that follows the gaze up is not squeezed) draws its cheek edge (3.9) in towards the nose by
+  `squint_in` of the squeeze and the cheekbone's skin (5.3) by `squint_cheek` (the orbicularis
+  closes towards the inner corner; the lid's margin itself stays over its partner's, so that
+  closing lids meet).
 - **lid lift**: a cheek that rises lifts the lower lid by `lid_lift` of its rise, where the lid's
   own FAP is not sent.
 - **gaze**: the lids follow the eye: the margins move sideways by `gaze_side` of the cornea's
@@ -165,6 +167,7 @@ class OpenAxes:
         self._shift = self._shift_setup(index, len(rig.controls))
         #: The cheeks' puffs (the puff rule), for the cheeks' domes (cheeks.py).
         self.puffs = self._puff_setup(index, skin, c)
+        self._squeeze = self._squeeze_setup(index, c)
 
     # ------------------------------------------------------------------ set-up
     def side(self, fid: str) -> float:
@@ -259,8 +262,7 @@ class OpenAxes:
                 terms.append(Term(b, Z, b, Y, self._profile_slope(skin, b, Y, 0.1 * es0)))
                 terms.append(Term(b, X, b, Y, c["brow_spread"], part=1))
                 terms.append(Term(b, X, b, Y, c["brow_draw"], part=-1))
-        # squint and lid lift (the lower lid and its cheek edge).
-        terms.append(Term("3.9", X, "3.3", Y, -c["squint_in"], part=1))
+        # lid lift (the squint's squeeze is not linear in the values: add()).
         terms.append(Term("3.3", Y, "5.3", Y, c["lid_lift"]))
         return terms
 
@@ -324,6 +326,25 @@ class OpenAxes:
         jaw = self._source_row("2.1", X, 0)[:N_FAPS] if "2.1" in self._fp else np.zeros(N_FAPS)
         return np.array(upper, int), np.array(lower, int), np.array(rows), jaw
 
+    def _squeeze_setup(self, index, c: dict[str, float]) -> list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
+        """Per eye: its lower and upper lid's rise per FAP value (68,) each, and the controls the
+        squeeze draws in with their face-x displacement per unit squeeze (rule squint)."""
+        out = []
+        for upper, lower, edge, bone in (("3.1", "3.3", "3.9", "5.3"), ("3.2", "3.4", "3.10", "5.4")):
+            if upper not in self._fp or lower not in self._fp:
+                continue
+            controls, pull = [], []
+            for target, share in ((edge, c["squint_in"]), (bone, c["squint_cheek"])):
+                if target not in self._fp:
+                    continue
+                for ctrl, gain in index.get(target, ()):
+                    controls.append(ctrl)
+                    pull.append(-share * gain * (self.side(target) or 1.0))
+            if controls:
+                out.append((self._source_row(lower, Y, 0)[:N_FAPS], self._source_row(upper, Y, 0)[:N_FAPS],
+                            np.array(controls, int), np.array(pull)))
+        return out
+
     def _puff_setup(self, index, skin: np.ndarray, c: dict[str, float]) -> list[Puff]:
         """Per cheek (5.1, 5.2) with a puff FAP: its controls and its skin's normal, in the lateral frame."""
         from scipy.spatial import cKDTree
@@ -361,6 +382,12 @@ class OpenAxes:
             excess = self.puff_excess(p, v, sent)
             if excess:
                 dq[p.controls] += excess * p.gains[:, None] * p.ratio
+        for lower, upper, controls, pull in self._squeeze:
+            # The lower lid's rise that the upper lid does not share: a lid looking up with the
+            # gaze is not squeezed.
+            squeeze = float(lower @ v) - max(float(upper @ v), 0.0)
+            if squeeze > 0.0:
+                dq[controls, X] += squeeze * pull
         if self._shift is not None:
             upper, lower, rows, jaw = self._shift
             a, b = rows @ v  # the corners' motion along the face's x
