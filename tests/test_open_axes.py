@@ -38,6 +38,8 @@ def test_a_corner_slides_round_the_teeth(anim):
     back = moved(anim, values(f6=-200.0), "2.4")  # drawn in (o, u): forward
     step = 200.0 * anim.face.fapu.MW
     assert out[2] < -0.2 * step and back[2] > 0.2 * step
+    # Out, it wraps round the dental arch: further back than the skin's slope brings it in.
+    assert -out[2] - back[2] > 0.9 * load_constants()["corner_back"] * step > 0.0
     # The lips between follow their corner (a band), the midline points stay on the midline.
     side = moved(anim, values(f6=200.0, f53=200.0), "2.6")
     assert 0.1 * step < side[0] < step

@@ -12,7 +12,9 @@ expressions left out of the fit):
 
 - **corner**: a mouth corner that moves sideways slides round the teeth: forward by the slope of
   the face's horizontal profile at the corner's height (the frontmost skin within 0.2 MW0 of
-  the corner's x) times its lateral motion; stretched out, it goes back.
+  the corner's x) times its lateral motion; stretched out, it goes back, and further back by
+  `corner_back` of its outward motion (it wraps round the dental arch, which curves back more
+  steeply than the skin: the sculpted mouthStretch moves 2.4 0.67 cm back for 0.70 out).
   A corner also rides `corner_thrust` of the jaw's thrust (FAP 14).
 - **band**: the lips are a band between the corners: a lip point a share s of the half mouth
   width from the midline takes s x its corner's lateral motion and depth.
@@ -212,6 +214,8 @@ class OpenAxes:
         slope = {p: self._profile_slope(skin, p, X, 0.2 * mw0) for p in CORNERS if p in fp}
         for p, s in slope.items():
             terms.append(Term(p, Z, p, X, s))
+            # Stretched out, it also goes back round the teeth, beyond the skin's own slope.
+            terms.append(Term(p, Z, p, X, -c["corner_back"], part=1))
             # The corner joins a lip that rides the jaw to one that does not: it takes a share
             # of the jaw's thrust (the sculpted jawForward: 0.57 cm of the chin's 1.09).
             terms.append(Term(p, Z, "2.1", Z, c["corner_thrust"]))
