@@ -103,6 +103,13 @@ def test_the_mouth_shifts_as_a_whole_only_when_both_corners_do(anim):
     mw = anim.face.fapu.MW
     shift = moved(anim, values(f6=150.0, f7=-150.0, f53=150.0, f54=-150.0), "2.2")  # both to the face's left
     assert shift[0] > 0.5 * 150.0 * mw
+    # The nose's base over the lip goes part of the way; stretched both ways, it stays.
+    share = load_constants()["nose_shift"]
+    for nose in ("9.15", "9.5", "9.4"):
+        if nose in anim.face.feature_points:
+            base = moved(anim, values(f6=150.0, f7=-150.0, f53=150.0, f54=-150.0), nose)
+            assert base[0] > 0.8 * share * shift[0] > 0.0, nose
+            assert abs(moved(anim, values(f6=150.0, f7=150.0, f53=150.0, f54=150.0), nose)[0]) < 0.1 * base[0], nose
 
 
 def test_a_brow_slides_on_the_forehead_spreads_as_it_rises_and_is_drawn_in_as_it_falls(anim):

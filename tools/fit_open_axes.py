@@ -65,6 +65,10 @@ ANATOMY = {
     "chin_follow": (0.9, "the chin's boss (2.10) moves 0.86-0.98 as far as the outer lower lip (8.2) relative to the "
                          "jaw in the set's mouthClose, mouthLowerDown and mouthRollLower; not fitted, as the set's "
                          "encoding always sends 2.10's own FAP"),
+    "nose_shift": (0.45, "the nose's base (9.15, 9.5, 9.4) goes 0.45 of the way with the lips shifted sideways: "
+                         "0.44 of the upper lip's midline (8.1) at 9.15, 0.47-0.49 of the lip below (8.5, 8.6) at "
+                         "9.4 and 9.5 in the set's mouthLeft and mouthRight; not fitted, as only that one family "
+                         "shifts the lips"),
     "gaze_side": (0.4, "the lid margin travels sideways 0.4 of the cornea's travel (no expression of the set "
                        "turns an eyeball)"),
     "gaze_lid": (0.8, "the upper lid follows 0.8 of the cornea's vertical travel (no expression of the set "

@@ -22,7 +22,9 @@ expressions left out of the fit):
   motions a, b along x have one sign, the midline points take the larger (the sculpted mouthLeft:
   the midline 1.36-1.61 cm with corners 0.64 and 1.51), the chin's soft tissue under the lower
   lip (2.10) with them; on the jaw (2.3, 8.2, 2.10) only what the jaw's own shift (FAP 15) does
-  not already carry, so a jaw moved sideways does not move its lip twice.
+  not already carry, so a jaw moved sideways does not move its lip twice. The nose's base over
+  the upper lip (9.15, 9.5, 9.4) goes `nose_shift` of the way (the sculpted mouthLeft: 0.44-0.49
+  of the lip below it).
 - **lip depth**: the inner lip's side points take `lip_side` of their midpoint's depth (2.3 for
   the lower lip, 2.2 for the upper), the outer lip's midpoint a share of it and its side points
   both shares: pushed out (16, 17 above 0) a lip goes forward as a body, its outer contour by
@@ -96,6 +98,8 @@ LOWER_LIP = ("2.8", "8.7", "2.3", "8.2")
 MIDLINE_LIPS = ("2.2", "2.3", "8.1", "8.2")
 #: The midline points the lips' sideways shift moves: above the jaw, and on it.
 SHIFTED_UPPER, SHIFTED_LOWER = ("2.2", "8.1"), ("2.3", "8.2", "2.10")
+#: The nose's base over the upper lip, which a shift of the lips takes part of the way.
+SHIFTED_NOSE = ("9.15", "9.5", "9.4")
 BROWS = ("4.1", "4.3", "4.5")
 
 
@@ -166,7 +170,7 @@ class OpenAxes:
         self._matrix = self._build(index, len(rig.controls))
         self._gaze(index, eyes, c)
         self._features = np.zeros(2 * N_FAPS)
-        self._shift = self._shift_setup(index, len(rig.controls))
+        self._shift = self._shift_setup(index, c["nose_shift"])
         #: The cheeks' puffs (the puff rule), for the cheeks' domes (cheeks.py).
         self.puffs = self._puff_setup(index, skin, c)
         self._squeeze = self._squeeze_setup(index, c)
@@ -319,16 +323,19 @@ class OpenAxes:
                         # pitch > 0 turns the gaze down: the cornea goes to -y.
                         m[ctrl, Y, half + f.pitch - 1] -= vertical * radius * au
 
-    def _shift_setup(self, index, n: int):
+    def _shift_setup(self, index, nose_shift: float):
         """Controls of the midline points above and on the jaw, the corners' motion along the
-        face's x per FAP value (left, right) and the jaw's (2.1's shift)."""
+        face's x per FAP value (left, right), the jaw's (2.1's shift), and the nose base's controls
+        with their share of the shift."""
         upper = [c for p in SHIFTED_UPPER for c, _ in index.get(p, ())]
         lower = [c for p in SHIFTED_LOWER for c, _ in index.get(p, ())]
         rows = [self._source_row(p, X, 0)[:N_FAPS] * (self.side(p) or 1.0) for p in ("2.4", "2.5") if p in self._fp]
         if len(rows) != 2 or not (upper or lower):
             return None
         jaw = self._source_row("2.1", X, 0)[:N_FAPS] if "2.1" in self._fp else np.zeros(N_FAPS)
-        return np.array(upper, int), np.array(lower, int), np.array(rows), jaw
+        nose = [(c, g) for p in SHIFTED_NOSE for c, g in index.get(p, ())]
+        return (np.array(upper, int), np.array(lower, int), np.array(rows), jaw,
+                np.array([c for c, _ in nose], int), nose_shift * np.array([g for _, g in nose]))
 
     def _squeeze_setup(self, index, c: dict[str, float]) -> list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
         """Per eye: its lower and upper lid's rise per FAP value (68,) each, and the controls the
@@ -393,11 +400,12 @@ class OpenAxes:
             if squeeze > 0.0:
                 dq[controls, X] += squeeze * pull
         if self._shift is not None:
-            upper, lower, rows, jaw = self._shift
+            upper, lower, rows, jaw, nose, nose_gain = self._shift
             a, b = rows @ v  # the corners' motion along the face's x
             if a * b > 0:
                 m = np.sign(a) * max(abs(a), abs(b))
                 dq[upper, X] += m
+                dq[nose, X] += m * nose_gain
                 beyond = m - jaw @ v  # what the jaw's own shift does not already carry
                 if beyond * m > 0:
                     dq[lower, X] += beyond
