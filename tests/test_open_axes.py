@@ -162,6 +162,16 @@ def test_a_squeezed_lower_lid_draws_the_cheek_in_but_one_that_follows_the_gaze_u
         assert abs(look_up[0]) < 0.02 * abs(squint[0]), p
 
 
+def test_the_ear_moves_as_a_body(anim):
+    ens = anim.face.fapu.ENS
+    fps = anim.face.feature_points
+    others = [q for q in ("10.3", "10.5", "10.7", "10.9") if q in fps]
+    if "10.1" not in fps or not others:
+        pytest.skip("no ear points")
+    for q in others:  # raised at its top, the whole ear rises
+        assert moved(anim, values(f65=100.0), q)[1] == pytest.approx(100.0 * ens, rel=1e-6), q
+
+
 def test_the_shares_say_where_they_come_from():
     doc = json.loads(resources.files("fapplayer.animate").joinpath("data", "open_axes.json").read_text())
     assert len(doc["source"]["sha256"]) == 64 and doc["source"]["expressions"] == 36

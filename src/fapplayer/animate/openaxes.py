@@ -38,6 +38,10 @@ expressions left out of the fit):
   side point by their place between them; the nose's base (9.15 under the tip, 9.5 and 9.4 beside
   the nostrils) `nose_base` of the vertical motion of the upper lip below it (8.1; 8.5, 8.6: in
   the set's mouthUpperUp, mouthShrugUpper and mouthRollUpper they go 0.33-0.68 as far).
+- **ear**: the auricle is cartilage: its points (10.1, 10.3, 10.5, 10.7, 10.9) rise and fall with
+  its top (10.1, FAP 65) as one body (the sculpted browOuterUp and cheekSquint move all five
+  alike, 0.05 and -0.08 cm). A pull (10.3, FAP 67) swings the rim out about the ear's root and
+  stays its own point's.
 - **cheek**: the cheek (5.1) rises `cheek_lift` of the cheekbone's lift (5.3), and a rising
   cheek bunches forward by `cheek_forward` of its rise. Beside the mouth it goes with the outer
   corner (8.3, else 2.4): up and down by `cheek_corner` of the corner's motion (the sculpted
@@ -90,7 +94,8 @@ X, Y, Z = 0, 1, 2
 RIGHT_OF = {"2.4": "2.5", "2.6": "2.7", "2.8": "2.9", "8.3": "8.4", "8.5": "8.6", "8.7": "8.8", "8.10": "8.9",
             "3.1": "3.2", "3.3": "3.4", "3.7": "3.8", "3.9": "3.10", "3.11": "3.12", "3.13": "3.14",
             "4.1": "4.2", "4.3": "4.4", "4.5": "4.6", "5.1": "5.2", "5.3": "5.4", "9.1": "9.2", "9.5": "9.4",
-            "9.13": "9.14", "9.7": "9.6"}
+            "9.13": "9.14", "9.7": "9.6", "10.1": "10.2", "10.3": "10.4", "10.5": "10.6", "10.7": "10.8",
+            "10.9": "10.10"}
 CORNERS = ("2.4", "8.3")
 #: The lip points of the band (left and midline), with the lip's inner midpoint whose depth they share.
 UPPER_LIP = ("2.6", "8.5", "8.10", "2.2", "8.1")
@@ -101,6 +106,7 @@ SHIFTED_UPPER, SHIFTED_LOWER = ("2.2", "8.1"), ("2.3", "8.2", "2.10")
 #: The nose's base over the upper lip, which a shift of the lips takes part of the way.
 SHIFTED_NOSE = ("9.15", "9.5", "9.4")
 BROWS = ("4.1", "4.3", "4.5")
+EAR = ("10.1", "10.3", "10.5", "10.7", "10.9")
 
 
 def load_constants() -> dict[str, float]:
@@ -252,6 +258,10 @@ class OpenAxes:
             if all(p in fp for p in ("8.1", "8.5", "8.10")):
                 t = float(np.clip((fp["8.10"][0] - fp["8.1"][0]) / (fp["8.5"][0] - fp["8.1"][0]), 0.0, 1.0))
                 terms += [Term("8.10", axis, "8.1", axis, 1.0 - t), Term("8.10", axis, "8.5", axis, t)]
+        # ear: the auricle is cartilage, raised as a body with its top (10.1).
+        for q in EAR:
+            if q != "10.1":
+                terms.append(Term(q, Y, "10.1", Y, 1.0))
         # cheek; the chin's boss under the lower lip.
         terms.append(Term("5.1", Y, "5.3", Y, c["cheek_lift"]))
         mouth_corner = "8.3" if "8.3" in fp else "2.4"
