@@ -147,6 +147,7 @@ def test_points_no_fap_moves_follow_their_neighbours(anim):
         pytest.skip("no point 3.9")
     rise = moved(anim, values(f21=200.0, f41=200.0), "3.9")
     assert rise[1] > 0.3 * 200.0 * anim.face.fapu.IRISD
+    assert rise[2] > 0.1 * rise[1]  # on the eyeball's front, what rises comes forward
 
 
 def test_a_squeezed_lower_lid_draws_the_cheek_in_but_one_that_follows_the_gaze_up_does_not(anim):

@@ -33,7 +33,9 @@ expressions left out of the fit):
   by `corner_lip` of their mean protrusion (the lip is a band between its corners; a pucker
   brings them along).
 - **follow**: points no FAP moves follow their neighbours: the lower lid's cheek edge (3.9) half
-  its lid's point and half the cheekbone (5.3); the lid's crease (3.13) `crease_lid` of its lid
+  its lid's point and half the cheekbone (5.3), the lid's half sliding on the eyeball (forward
+  by the slope of the sphere about the eyeball's centre through 3.9 as it rises: the sculpted
+  eyeLookUp/Down and eyeSquint bring 3.9 0.5-0.7 as far forward as its lid rises); the lid's crease (3.13) `crease_lid` of its lid
   and `crease_brow` of the brow's middle; the bow's peaks (8.9, 8.10) the outer lip's midpoint and
   side point by their place between them; the nose's base (9.15 under the tip, 9.5 and 9.4 beside
   the nostrils) `nose_base` of the vertical motion of the upper lip below it (8.1; 8.5, 8.6: in
@@ -281,6 +283,11 @@ class OpenAxes:
                 terms.append(Term(b, X, b, Y, c["brow_spread"], part=1))
                 terms.append(Term(b, X, b, Y, c["brow_draw"], part=-1))
         # lid lift (the squint's squeeze is not linear in the values: add()).
+        # The lid's half of its cheek edge's rise slides on the eyeball's front, forward as it rises.
+        if "l" in eyes and "3.9" in fp:
+            centre, edge = eyes["l"][0], fp["3.9"]
+            if edge[2] > centre[2]:
+                terms.append(Term("3.9", Z, "3.3", Y, -0.5 * (edge[1] - centre[1]) / (edge[2] - centre[2])))
         terms.append(Term("3.3", Y, "5.3", Y, c["lid_lift"]))
         return terms
 
