@@ -103,6 +103,10 @@ def test_the_mouth_shifts_as_a_whole_only_when_both_corners_do(anim):
     mw = anim.face.fapu.MW
     shift = moved(anim, values(f6=150.0, f7=-150.0, f53=150.0, f54=-150.0), "2.2")  # both to the face's left
     assert shift[0] > 0.5 * 150.0 * mw
+    # The lips' side points go with it as a body, not only their band's share of their corner.
+    for q in ("2.6", "2.7", "8.5", "8.6", "2.8", "2.9"):
+        if q in anim.face.feature_points:
+            assert moved(anim, values(f6=150.0, f7=-150.0, f53=150.0, f54=-150.0), q)[0] > 0.7 * shift[0], q
     # The nose's base over the lip goes part of the way; stretched both ways, it stays.
     share = load_constants()["nose_shift"]
     for nose in ("9.15", "9.5", "9.4"):

@@ -21,7 +21,8 @@ expressions left out of the fit):
 - **shift**: the lips move sideways as a whole only when both corners do: when the corners'
   motions a, b along x have one sign, the midline points take the larger (the sculpted mouthLeft:
   the midline 1.36-1.61 cm with corners 0.64 and 1.51), the chin's soft tissue under the lower
-  lip (2.10) with them; on the jaw (2.3, 8.2, 2.10) only what the jaw's own shift (FAP 15) does
+  lip (2.10) with them, and the lips' side points the part of it their band share s does not
+  give them, 1 - s (the lips move as a body between the corners: 1.1-1.7 cm there too); on the jaw (2.3, 8.2, 2.10) only what the jaw's own shift (FAP 15) does
   not already carry, so a jaw moved sideways does not move its lip twice. The nose's base over
   the upper lip (9.15, 9.5, 9.4) goes `nose_shift` of the way (the sculpted mouthLeft: 0.44-0.49
   of the lip below it).
@@ -344,14 +345,24 @@ class OpenAxes:
         """Controls of the midline points above and on the jaw, the corners' motion along the
         face's x per FAP value (left, right), the jaw's (2.1's shift), and the nose base's controls
         with their share of the shift."""
-        upper = [c for p in SHIFTED_UPPER for c, _ in index.get(p, ())]
-        lower = [c for p in SHIFTED_LOWER for c, _ in index.get(p, ())]
+        def group(midline, lip):
+            # The midline points take the whole shift, the lip's side points what the band
+            # (their share s of their corner's motion) does not give them: 1 - s of it.
+            out = [(c, 1.0) for p in midline for c, _ in index.get(p, ())]
+            for q in lip:
+                for side_point in (q, RIGHT_OF.get(q)):
+                    if side_point in self._fp and side_point not in MIDLINE_LIPS and side_point not in CORNERS:
+                        out += [(c, g * (1.0 - self._share(side_point))) for c, g in index.get(side_point, ())]
+            return np.array([c for c, _ in out], int), np.array([w for _, w in out])
+
+        upper = group(SHIFTED_UPPER, UPPER_LIP)
+        lower = group(SHIFTED_LOWER, LOWER_LIP)
         rows = [self._source_row(p, X, 0)[:N_FAPS] * (self.side(p) or 1.0) for p in ("2.4", "2.5") if p in self._fp]
-        if len(rows) != 2 or not (upper or lower):
+        if len(rows) != 2 or not (len(upper[0]) or len(lower[0])):
             return None
         jaw = self._source_row("2.1", X, 0)[:N_FAPS] if "2.1" in self._fp else np.zeros(N_FAPS)
         nose = [(c, g) for p in SHIFTED_NOSE for c, g in index.get(p, ())]
-        return (np.array(upper, int), np.array(lower, int), np.array(rows), jaw,
+        return (upper, lower, np.array(rows), jaw,
                 np.array([c for c, _ in nose], int), nose_shift * np.array([g for _, g in nose]))
 
     def _squeeze_setup(self, index, c: dict[str, float]) -> list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
@@ -421,11 +432,11 @@ class OpenAxes:
             a, b = rows @ v  # the corners' motion along the face's x
             if a * b > 0:
                 m = np.sign(a) * max(abs(a), abs(b))
-                dq[upper, X] += m
+                dq[upper[0], X] += m * upper[1]
                 dq[nose, X] += m * nose_gain
                 beyond = m - jaw @ v  # what the jaw's own shift does not already carry
                 if beyond * m > 0:
-                    dq[lower, X] += beyond
+                    dq[lower[0], X] += beyond * lower[1]
 
     @staticmethod
     def puff_excess(p: Puff, v: np.ndarray, sent: np.ndarray | None) -> float:
