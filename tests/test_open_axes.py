@@ -147,6 +147,11 @@ def test_points_no_fap_moves_follow_their_neighbours(anim):
         if nose in anim.face.feature_points:  # an upper lip raised lifts the nose's base with it
             up = moved(anim, values(**{f"f{k}": -200.0}), nose)
             assert up[1] == pytest.approx(share * 200.0 * mns, rel=1e-6), nose
+    ens, dorsum = anim.face.fapu.ENS, load_constants()["nose_dorsum"]
+    for q in ("9.12", "9.13", "9.14"):
+        if q in anim.face.feature_points and "9.3" in anim.face.feature_points:  # the nose's skin with its tip
+            assert moved(anim, values(f63=100.0), q)[1] == pytest.approx(dorsum * 100.0 * ens, rel=1e-6), q
+            assert abs(moved(anim, values(f64=100.0), q)[0]) < 0.2 * 100.0 * ens, q  # the bone does not bend
     if "3.9" not in anim.face.feature_points:
         pytest.skip("no point 3.9")
     rise = moved(anim, values(f21=200.0, f41=200.0), "3.9")

@@ -69,6 +69,9 @@ ANATOMY = {
                          "0.44 of the upper lip's midline (8.1) at 9.15, 0.47-0.49 of the lip below (8.5, 8.6) at "
                          "9.4 and 9.5 in the set's mouthLeft and mouthRight; not fitted, as only that one family "
                          "shifts the lips"),
+    "nose_dorsum": (0.75, "the skin of the nose's dorsum slides 0.75 as far as the tip moves up or down: 0.9-1.2 at "
+                          "9.12 and 9.13, 0.7 at 9.14 in the set's mouthPress_L and cheekSquint_L; not fitted (the "
+                          "set's figure is flat over 0.5-1.0)"),
     "gaze_side": (0.4, "the lid margin travels sideways 0.4 of the cornea's travel (no expression of the set "
                        "turns an eyeball)"),
     "gaze_lid": (0.8, "the upper lid follows 0.8 of the cornea's vertical travel (no expression of the set "

@@ -45,6 +45,9 @@ expressions left out of the fit):
   its top (10.1, FAP 65) as one body (the sculpted browOuterUp and cheekSquint move all five
   alike, 0.05 and -0.08 cm). A pull (10.3, FAP 67) swings the rim out about the ear's root and
   stays its own point's.
+- **nose**: the skin of the nose's dorsum (9.12, 9.13, 9.14) slides up and down `nose_dorsum`
+  as far as the tip (9.3, FAP 63); it does not bend sideways with it (the bone does not). (The
+  bridge between the eyes, 9.6 and 9.7, too gained nothing more and reached the lids' sockets.)
 - **cheek**: the cheek (5.1) rises `cheek_lift` of the cheekbone's lift (5.3), and a rising
   cheek bunches forward by `cheek_forward` of its rise. Beside the mouth it goes with the outer
   corner (8.3, else 2.4): up and down by `cheek_corner` of the corner's motion (the sculpted
@@ -265,6 +268,9 @@ class OpenAxes:
         for q in EAR:
             if q != "10.1":
                 terms.append(Term(q, Y, "10.1", Y, 1.0))
+        # nose: the skin of the dorsum slides up and down with the tip.
+        for q in ("9.12", "9.13"):
+            terms.append(Term(q, Y, "9.3", Y, c["nose_dorsum"]))
         # cheek; the chin's boss under the lower lip.
         terms.append(Term("5.1", Y, "5.3", Y, c["cheek_lift"]))
         mouth_corner = "8.3" if "8.3" in fp else "2.4"
