@@ -314,3 +314,23 @@ def test_inner_brows_drawn_together_never_meet_and_fold_the_skin_between(anim):
     between = anim.brows.furrow_idx
     assert len(between) > 5
     assert (s[between, 2] - anim.rig.rest[between, 2]).min() < -0.05 * gap0
+
+
+def test_the_upper_lid_moves_as_a_sheet_and_folds_under_its_crease():
+    # The ICT head carries its crease points (3.13, 3.14): its lid's skin half way up moves with
+    # the margin, the crease itself stays (what the sculpted eyeLookDown and eyeWide do).
+    from fapplayer.animate.controls import LID_FOLD, MARGIN_MARK
+
+    anim = animator("ict")
+    rig, face = anim.rig, anim.face
+    lid, crease = face.feature_point("3.1"), face.feature_point("3.13")
+    folds = [c for c in rig.control_ids if c.startswith("3.1" + MARGIN_MARK)
+             and rig.rest[rig.control_vertex[c]][1] > lid[1] + 0.3 * LID_FOLD * (crease[1] - lid[1])]
+    assert folds  # a row above the margin
+    pose = anim.pose(values(f19=300.0))
+    step = 300.0 * face.fapu.IRISD
+    above = min(folds, key=lambda c: abs(rig.rest[rig.control_vertex[c]][0] - lid[0]))
+    i = rig.control_vertex[above]
+    moved = skin(anim, pose)[i] - rig.rest[i]
+    assert moved[1] < -0.8 * step  # down with the lid
+    assert abs(pose.feature_point("3.13")[1] - crease[1]) < 0.3 * step

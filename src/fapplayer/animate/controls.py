@@ -1,4 +1,4 @@
-"""Controls beyond the feature points: second-level samples, lid margins, FDP followers."""
+"""Controls beyond the feature points: second-level samples, lid margins and folds, FDP followers."""
 from __future__ import annotations
 
 import numpy as np
@@ -142,6 +142,45 @@ def lid_margin_controls(face: FaceModel, rest: np.ndarray, regions: dict[str, np
         for i, g in zip(idx, gain):
             if i != own[point] and g > 0 and not np.array_equal(rest[i], rest[own[point]]):
                 out[f"{point}{MARGIN_MARK}{int(i)}"] = (int(i), float(g))
+    return out
+
+
+#: The upper lid's skin below its crease moves with its margin as a sheet up to about half way
+#: to the crease (3.13) and folds above it: a row of controls at LID_FOLD of that height follows
+#: each margin control by LID_FOLD_SHARE of its gain (the sculpted eyeLookDown and eyeWide move the
+#: lid's skin 0.95-1.15 as far as 3.1 up to half way, 0.2-0.4 at three quarters, 0.05 at the crease).
+LID_FOLD = 0.5
+LID_FOLD_SHARE = 1.0
+#: Upper lid point -> its crease.
+CREASES = {"3.1": "3.13", "3.2": "3.14"}
+
+
+def lid_fold_controls(face: FaceModel, slices: dict[str, slice], rest: np.ndarray, margin: dict[str, tuple[int, float]],
+                      fp: dict[str, np.ndarray]) -> dict[str, tuple[int, float]]:
+    """Extra first-level controls on each upper lid's skin, LID_FOLD of the way from each margin
+    control up to the crease: {"3.1~i": (vertex i, gain)}, the frontmost skin vertex there."""
+    out: dict[str, tuple[int, float]] = {}
+    taken = {i for i, _ in margin.values()}
+    for point, crease in CREASES.items():
+        f = face.feature_points.get(point)
+        if f is None or crease not in fp or point not in fp or f.part not in slices:
+            continue
+        part = slices[f.part]
+        skin = rest[part]
+        rise = LID_FOLD * (fp[crease][1] - fp[point][1])
+        reach = 0.25 * abs(rise)
+        for cid, (i, gain) in margin.items():
+            if cid.split(MARGIN_MARK)[0] != point:
+                continue
+            target = rest[i] + np.array([0.0, rise, 0.0])
+            near = np.flatnonzero((np.abs(skin[:, 0] - target[0]) < reach) & (np.abs(skin[:, 1] - target[1]) < reach))
+            if not len(near):
+                continue
+            k = part.start + int(near[np.argmax(skin[near, 2])])
+            if k in taken:
+                continue
+            taken.add(k)
+            out[f"{point}{MARGIN_MARK}{k}"] = (k, gain * LID_FOLD_SHARE)
     return out
 
 

@@ -16,7 +16,9 @@
   that follows an inner-lip point moves as the lip does and may.
 - Fixed: a bounding lattice around every part, so far parts (skull, neck) stay put.
 - Extra first-level controls (controls.py): lid-margin vertices that follow their lid FAP in
-  proportion to the local opening, and FDP followers on deformed parts.
+  proportion to the local opening, a row on each upper lid's skin half way to its crease that
+  follows the margin below it (the lid moves as a sheet and folds under the crease), and FDP
+  followers on deformed parts.
 - Skin just outside a region blends from the region's field to the free one (_blend_bands).
 
 Faces that carry no regions (loaded meshes) get them derived (regions.derive_regions).
@@ -32,7 +34,8 @@ from ..face import FaceModel
 from ..geometry import smoothstep
 from ..meshgraph import weld_ids
 from .anatomy import skull_factors
-from .controls import (LINED_POINTS, MARGIN_MARK, clear_of, follower_controls, lid_margin_controls, lid_margins, lining_controls,
+from .controls import (LINED_POINTS, MARGIN_MARK, clear_of, follower_controls, lid_fold_controls, lid_margin_controls, lid_margins,
+                       lining_controls,
                        mirror_points, mirror_sample, nearest_index)
 from .lowlevel import NOT_SKIN
 from .regions import (CHEEKS, CORNERS, EARS, JAW, L_BROW, L_LOWER_LID, L_UPPER_LID, LEFT_EYE, LOWER_LIP, NOSE,
@@ -237,6 +240,7 @@ def build_rig(face: FaceModel, eyes: dict[str, tuple[np.ndarray, float]], cache:
     gains = {}
     margins, rig_warnings = lid_margins(face, names, slices, rest, regions, welded)
     extra = lid_margin_controls(face, rest, regions, margins, fp, control_vertex, rig_warnings)
+    extra.update(lid_fold_controls(face, slices, rest, extra, fp))
     extra.update(follower_controls(face, slices, control_vertex))
     extra.update(lining_controls(face, slices, rest, control_vertex, weld_ids(rest)))
     for lid_id, (i, gain) in extra.items():
