@@ -169,10 +169,10 @@ def lid_fold_controls(face: FaceModel, slices: dict[str, slice], rest: np.ndarra
         skin = rest[part]
         rise = LID_FOLD * (fp[crease][1] - fp[point][1])
         reach = 0.25 * abs(rise)
-        for cid, (i, gain) in margin.items():
-            if cid.split(MARGIN_MARK)[0] != point:
-                continue
-            target = rest[i] + np.array([0.0, rise, 0.0])
+        below = [(fp[point], 1.0)] + [(rest[i], gain) for cid, (i, gain) in margin.items()
+                                      if cid.split(MARGIN_MARK)[0] == point]
+        for at, gain in below:  # the lid point's own column too
+            target = at + np.array([0.0, rise, 0.0])
             near = np.flatnonzero((np.abs(skin[:, 0] - target[0]) < reach) & (np.abs(skin[:, 1] - target[1]) < reach))
             if not len(near):
                 continue
