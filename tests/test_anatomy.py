@@ -334,3 +334,20 @@ def test_the_upper_lid_moves_as_a_sheet_and_folds_under_its_crease():
     moved = skin(anim, pose)[i] - rig.rest[i]
     assert moved[1] < -0.8 * step  # down with the lid
     assert abs(pose.feature_point("3.13")[1] - crease[1]) < 0.3 * step
+
+
+def test_a_lid_margin_closes_by_its_local_opening_and_opens_more_evenly():
+    # Closing, each margin control meets the other lid (gain: its local opening); opening, the
+    # tarsal plate lifts as one (gain ** LID_OPENING, what the sculpted eyeWide does).
+    from fapplayer.animate.controls import MARGIN_MARK, opening_gain
+
+    anim = animator("ict")
+    rig = anim.rig
+    step = 300.0 * anim.face.fapu.IRISD
+    j = next(j for j, c in enumerate(rig.control_ids) if c.startswith("3.1" + MARGIN_MARK) and 0.3 < rig.gains[c] < 0.7)
+    gain, c = rig.gains[rig.control_ids[j]], rig.control_of[j]
+    assert opening_gain(gain) > gain + 0.1
+    closing = anim.motion.displacements(values(f19=300.0))[c]
+    opening = anim.motion.displacements(values(f19=-300.0))[c]
+    assert closing[1] == pytest.approx(-gain * step, rel=1e-6)
+    assert opening[1] == pytest.approx(opening_gain(gain) * step, rel=1e-6)

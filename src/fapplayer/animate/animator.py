@@ -101,7 +101,7 @@ class Animator:
         if self.hinge is None:
             self._warn(f"face {face.name!r} has {why}: the jaw translates instead of turning about its hinge")
         self.motion = PointMotion(self.rig.control_ids, face.fapu, self.rig.control_of, self.rig.gains,
-                                  jaw_in_dffd=self.hinge is None)
+                                  jaw_in_dffd=self.hinge is None, opening_gains=self.rig.opening_gains)
         self._layout(face)
 
         self.point_vertices = {

@@ -151,6 +151,20 @@ def lid_margin_controls(face: FaceModel, rest: np.ndarray, regions: dict[str, np
 #: lid's skin 0.95-1.15 as far as 3.1 up to half way, 0.2-0.4 at three quarters, 0.05 at the crease).
 LID_FOLD = 0.5
 LID_FOLD_SHARE = 1.0
+#: The lid points whose margin controls follow them (LID_POINTS' own points).
+LID_ROOTS = ("3.1", "3.2", "3.3", "3.4")
+#: A lid margin closes by its local opening (so that it meets the other lid everywhere) but opens
+#: more evenly, the tarsal plate lifting as one: its gain g becomes g ** LID_OPENING (the sculpted
+#: eyeWide and eyeLookUp move margin vertices of gain 0.3, 0.47, 0.59, 0.7, 0.79, 0.88 by 0.45-0.54,
+#: 0.67, 0.78, 0.87, 0.95, 1.0 of their lid point).
+LID_OPENING = 0.5
+
+
+def opening_gain(gain: float) -> float:
+    """A lid control's gain as its lid opens, from its gain as it closes."""
+    return float(min(gain, 1.0) ** LID_OPENING) if gain < 1.0 else float(gain)
+
+
 #: Upper lid point -> its crease.
 CREASES = {"3.1": "3.13", "3.2": "3.14"}
 

@@ -62,9 +62,12 @@ class PointMotion:
 
     def __init__(self, point_ids: Sequence[str], fapu: Fapu, control_of: Sequence[int] | None = None,
                  gains: dict[str, float] | None = None, *, jaw_in_dffd: bool = True,
-                 depth: dict[tuple[str, int], np.ndarray] | None = None):
+                 depth: dict[tuple[str, int], np.ndarray] | None = None,
+                 opening_gains: dict[str, float] | None = None):
         """`jaw_in_dffd` False leaves the jaw FAPs out (the Animator turns the jaw about its hinge);
-        `depth` adds, per (point, FAP), a displacement per unit value beyond the standard's axis."""
+        `depth` adds, per (point, FAP), a displacement per unit value beyond the standard's axis;
+        `opening_gains` gives derived points another gain for their point's values below 0 (a lid
+        margin opens more evenly than it closes)."""
         self.point_ids = tuple(point_ids)
         if control_of is None:
             control_of = np.arange(len(self.point_ids))
@@ -98,6 +101,18 @@ class PointMotion:
         for (p, k), extra in (depth or {}).items():
             if p in index:
                 m[index[p], :, k - 1] += extra
+        # Values below 0 of a derived point's own FAPs: its opening gain instead (added on the
+        # values' negative part, so the matrix stays one product per frame).
+        below = np.zeros_like(m)
+        for p, opening in (opening_gains or {}).items():
+            root = p.split("~")[0]
+            if p not in index or p not in (gains or {}):
+                continue
+            for k in skin_translation_faps():
+                if FAPS[k - 1].feature_point == root and k not in JAW_FAPS:
+                    below[index[p], :, k - 1] += (opening - gains[p]) * u[k - 1]
+        self._below = below.reshape(-1, N_FAPS) if below.any() else None
+        self._negative = np.zeros(N_FAPS)
         self._matrix = m.reshape(-1, N_FAPS)
         self._jaw = u[[k - 1 for k in JAW_FAPS]].T.copy()  # (3, 3): jaw displacement per jaw FAP
         self._jaw_cols = np.array([k - 1 for k in JAW_FAPS])
@@ -111,8 +126,10 @@ class PointMotion:
             out = np.empty((self.n_controls, 3))
         if self._identity:
             np.matmul(self._matrix, values, out=out.reshape(-1))
+            self._add_below(values, out.reshape(-1))
             return out
         np.matmul(self._matrix, values, out=self._points.reshape(-1))
+        self._add_below(values, self._points.reshape(-1))
         if not self._merged:  # a reordering only
             out[self._control_of] = self._points
             return out
@@ -122,6 +139,11 @@ class PointMotion:
         count = np.bincount(self._control_of, weights=moving, minlength=self.n_controls)
         out /= np.maximum(count, 1.0)[:, None]
         return out
+
+    def _add_below(self, values: np.ndarray, flat: np.ndarray) -> None:
+        if self._below is not None:
+            np.minimum(values, 0.0, out=self._negative)
+            flat += self._below @ self._negative
 
     def jaw(self, values: np.ndarray) -> np.ndarray:
         """(3,) displacement of the lower jaw (and what it carries: lower teeth, tongue)."""

@@ -34,8 +34,8 @@ from ..face import FaceModel
 from ..geometry import smoothstep
 from ..meshgraph import weld_ids
 from .anatomy import skull_factors
-from .controls import (LINED_POINTS, MARGIN_MARK, clear_of, follower_controls, lid_fold_controls, lid_margin_controls, lid_margins,
-                       lining_controls,
+from .controls import (LID_ROOTS, LINED_POINTS, MARGIN_MARK, clear_of, follower_controls, lid_fold_controls,
+                       lid_margin_controls, lid_margins, lining_controls, opening_gain,
                        mirror_points, mirror_sample, nearest_index)
 from .lowlevel import NOT_SKIN
 from .regions import (CHEEKS, CORNERS, EARS, JAW, L_BROW, L_LOWER_LID, L_UPPER_LID, LEFT_EYE, LOWER_LIP, NOSE,
@@ -92,6 +92,7 @@ class Rig:
     warnings: list[str] = None  # what the rig could not place (lid controls), one line each
     margins: dict[str, np.ndarray] = None  # lid region -> its visible margin (indices into rest)
     skull_factor: np.ndarray = None  # (n,) share of its DFFD motion each vertex keeps (anatomy)
+    opening_gains: dict[str, float] = None  # lid controls -> their gain as their lid opens (FAP below 0)
 
 
 def _cavity_vertices(face: FaceModel, names: list[str], slices: dict[str, slice], weld: np.ndarray) -> np.ndarray:
@@ -315,7 +316,8 @@ def build_rig(face: FaceModel, eyes: dict[str, tuple[np.ndarray, float]], cache:
     everything = np.concatenate([p.vertices for p in face.parts.values()])
     lattice = dffd.bounding_lattice(everything)
     rig = Rig(names, slices, rest, tuple(control_ids), control_of, controls, second, second_region, regions,
-              derived, control_vertex, gains, warnings=rig_warnings, margins=margins)
+              derived, control_vertex, gains, warnings=rig_warnings, margins=margins,
+              opening_gains={c: opening_gain(g) for c, g in gains.items() if c.split(MARGIN_MARK)[0] in LID_ROOTS})
     bands = _blend_bands(rest, regions, control_vertex, region_sources, taken, scale)
     rig.deformer = dffd.Deformer.build(rest, controls, second, lattice, second_groups=second_groups,
                                        vertex_groups=vertex_groups, blend_bands=bands, cache=cache)
