@@ -123,8 +123,12 @@ def test_a_brow_slides_on_the_forehead_spreads_as_it_rises_and_is_drawn_in_as_it
     assert up[0] > 0.1 * 300.0 * ens  # out (the face's left)
     if anim.face.name.startswith("ICT"):
         assert up[2] < -0.1 * 300.0 * ens  # back, along ICT's forehead (Song's rises forward there)
-    down = moved(anim, values(f33=-300.0), "4.3")
-    assert down[0] < -0.5 * 300.0 * ens  # in, towards the midline
+    # Falling, drawn in by the corrugator: the inner end (4.1) as far as it falls, the middle
+    # (4.3) part of that, the outer end (4.5) not at all.
+    fall = 300.0 * ens * load_constants()["brow_draw"]
+    assert moved(anim, values(f31=-300.0), "4.1")[0] < -0.7 * fall  # (short of it where the brows meet)
+    assert -0.8 * fall < moved(anim, values(f33=-300.0), "4.3")[0] < -0.2 * fall
+    assert abs(moved(anim, values(f35=-300.0), "4.5")[0]) < 0.1 * fall
 
 
 def test_the_lids_follow_the_gaze(anim):

@@ -65,7 +65,10 @@ expressions left out of the fit):
 - **brow**: a brow slides on the forehead: in depth by the forehead's slope above it (its
   vertical profile within 0.1 ES0) times its rise; a rising brow spreads out by `brow_spread` of
   its rise, a falling one is drawn in by `brow_draw` of its fall (the corrugator's pull, at 45
-  degrees, anatomy: the sculpted set has no falling brow) and so meets its partner in a furrow.
+  degrees, anatomy) and so meets its partner in a furrow; the pull is all the inner end's (4.1)
+  and fades to none at the outer end (4.5) by a point's place along the brow, as the muscle
+  inserts into the inner half (the sculpted cheekSquint and eyeLookDown lower 4.3 and 4.5 by
+  0.02-0.1 cm and draw neither in).
 - **squint**: a lower lid squeezed up (its rise less the upper lid's, when that rises too: a lid
   that follows the gaze up is not squeezed) draws its cheek edge (3.9) in towards the nose by
   `squint_in` of the squeeze and the cheekbone's skin (5.3) by `squint_cheek` (the orbicularis
@@ -288,7 +291,7 @@ class OpenAxes:
             if b in fp:
                 terms.append(Term(b, Z, b, Y, self._profile_slope(skin, b, Y, 0.1 * es0)))
                 terms.append(Term(b, X, b, Y, c["brow_spread"], part=1))
-                terms.append(Term(b, X, b, Y, c["brow_draw"], part=-1))
+                terms.append(Term(b, X, b, Y, self._corrugator(b) * c["brow_draw"], part=-1))
         # lid lift (the squint's squeeze is not linear in the values: add()).
         # The lid's half of its cheek edge's rise slides on the eyeball's front, forward as it rises.
         if "l" in eyes and "3.9" in fp:
@@ -297,6 +300,15 @@ class OpenAxes:
                 terms.append(Term("3.9", Z, "3.3", Y, -0.5 * (edge[1] - centre[1]) / (edge[2] - centre[2])))
         terms.append(Term("3.3", Y, "5.3", Y, c["lid_lift"]))
         return terms
+
+    def _corrugator(self, brow: str) -> float:
+        """How much of the corrugator's medial pull a brow point takes: all of it at the inner end
+        (4.1), none at the outer (4.5), between by its place along the brow."""
+        inner, outer = self._fp.get("4.1"), self._fp.get("4.5")
+        if inner is None or outer is None or outer[0] == inner[0]:
+            return 1.0
+        t = (self._fp[brow][0] - inner[0]) / (outer[0] - inner[0])
+        return float(np.clip(1.0 - t, 0.0, 1.0))
 
     def _source_row(self, source: str, axis: int, part: int) -> np.ndarray:
         """(136,) the source's own-FAP displacement along `axis` (its own frame) over the split values."""
