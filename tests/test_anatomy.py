@@ -351,3 +351,21 @@ def test_a_lid_margin_closes_by_its_local_opening_and_opens_more_evenly():
     opening = anim.motion.displacements(values(f19=-300.0))[c]
     assert closing[1] == pytest.approx(-gain * step, rel=1e-6)
     assert opening[1] == pytest.approx(opening_gain(gain) * step, rel=1e-6)
+
+
+def test_an_upper_lid_going_down_with_the_gaze_moves_as_evenly_as_it_opens():
+    # Both lids down (the lower one opening): the shared part is the gaze's, the margin moves
+    # with its opening gain; a blink (the lower lid rising) closes by the local opening still.
+    from fapplayer.animate.controls import MARGIN_MARK, opening_gain
+
+    anim = animator("ict")
+    rig = anim.rig
+    step = 200.0 * anim.face.fapu.IRISD
+    j = next(j for j, c in enumerate(rig.control_ids) if c.startswith("3.1" + MARGIN_MARK) and 0.3 < rig.gains[c] < 0.7)
+    gain, c = rig.gains[rig.control_ids[j]], rig.control_of[j]
+    dq = anim.motion.displacements(values(f19=200.0, f21=-200.0)).copy()
+    anim.lids.follow_gaze(values(f19=200.0, f21=-200.0), dq)
+    assert dq[c, 1] == pytest.approx(-opening_gain(gain) * step, rel=1e-6)
+    dq = anim.motion.displacements(values(f19=200.0, f21=200.0)).copy()
+    anim.lids.follow_gaze(values(f19=200.0, f21=200.0), dq)
+    assert dq[c, 1] == pytest.approx(-gain * step, rel=1e-6)

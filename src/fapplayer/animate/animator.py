@@ -248,6 +248,7 @@ class Animator:
         self.lids.stop(v)
         jaw = self.jaw.motion(v, sent)
         dq = self.motion.displacements(v, out=self._dq)
+        self.lids.follow_gaze(v, dq)
         own = self._own
         np.copyto(own, dq)
         self.open_axes.add(v, dq, sent)
