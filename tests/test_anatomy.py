@@ -369,3 +369,9 @@ def test_an_upper_lid_going_down_with_the_gaze_moves_as_evenly_as_it_opens():
     dq = anim.motion.displacements(values(f19=200.0, f21=200.0)).copy()
     anim.lids.follow_gaze(values(f19=200.0, f21=200.0), dq)
     assert dq[c, 1] == pytest.approx(-gain * step, rel=1e-6)
+    # The lower lid rising with an opening upper one (the gaze goes up) likewise.
+    j = next(j for j, c in enumerate(rig.control_ids) if c.startswith("3.3" + MARGIN_MARK) and 0.3 < rig.gains[c] < 0.7)
+    gain, c = rig.gains[rig.control_ids[j]], rig.control_of[j]
+    dq = anim.motion.displacements(values(f21=200.0, f19=-200.0)).copy()
+    anim.lids.follow_gaze(values(f21=200.0, f19=-200.0), dq)
+    assert dq[c, 1] == pytest.approx(opening_gain(gain) * step, rel=1e-6)

@@ -68,18 +68,21 @@ class Lids:
             keep = np.minimum(r0, radius * (1.0 + LID_GAP))
             self.shells.append(LidShell(side, idx, keep))
             self.slides.append(LidSlide(side, *lid_slide(rest, idx, centre, radius, LID_MIN_DEPTH)))
-        # The upper lid's margin controls that, going down with the gaze, move as evenly as they
-        # open (rig.opening_gains): per eye, their controls and the extra share.
+        # A lid's margin controls that, closing as the other lid opens (both move with the gaze),
+        # move as evenly as they open (rig.opening_gains): per lid, its closing FAP, the other
+        # lid's, its controls and their extra share (the upper lid closes downwards).
         self.gazing: list[tuple[int, int, np.ndarray, np.ndarray]] = []
         irisd = face.fapu.IRISD
-        for root, (f_up, f_lo) in (("3.1", (CLOSE_T_L_EYELID, CLOSE_B_L_EYELID)), ("3.2", (CLOSE_T_R_EYELID, CLOSE_B_R_EYELID))):
+        for root, (f_mine, f_other) in (("3.1", (CLOSE_T_L_EYELID, CLOSE_B_L_EYELID)), ("3.2", (CLOSE_T_R_EYELID, CLOSE_B_R_EYELID)),
+                                        ("3.3", (CLOSE_B_L_EYELID, CLOSE_T_L_EYELID)), ("3.4", (CLOSE_B_R_EYELID, CLOSE_T_R_EYELID))):
+            down = -1.0 if root in ("3.1", "3.2") else 1.0
             pairs = [(int(rig.control_of[j]), (rig.opening_gains or {}).get(cid, g) - g)
                      for j, cid in enumerate(rig.control_ids)
                      if cid.split("~")[0] == root and "~" in cid for g in (rig.gains.get(cid, 1.0),)]
             pairs = [(c, d) for c, d in pairs if d != 0.0]
             if pairs:
-                self.gazing.append((f_up - 1, f_lo - 1, np.array([c for c, _ in pairs], int),
-                                    irisd * np.array([d for _, d in pairs])))
+                self.gazing.append((f_mine - 1, f_other - 1, np.array([c for c, _ in pairs], int),
+                                    down * irisd * np.array([d for _, d in pairs])))
         # A lid closes as far as the other lid's margin, not through it.
         fp = face.positions()
         self.limits: list[LidLimit] = []
@@ -100,13 +103,13 @@ class Lids:
                 v[lo] -= excess * b / (a + b)
 
     def follow_gaze(self, v: np.ndarray, dq: np.ndarray) -> None:
-        """The part of an upper lid's closing that its lower lid shares by opening (both go down:
-        the gaze drops) moves the upper margin as evenly as an opening does (in place on the
-        controls' own displacements dq)."""
-        for up, lo, controls, extra in self.gazing:
-            shared = min(v[up], -v[lo])  # closing values are > 0 for both lids
+        """The part of a lid's closing that the other lid shares by opening (both go down or up
+        with the gaze) moves its margin as evenly as an opening does (in place on the controls'
+        own displacements dq)."""
+        for mine, other, controls, extra in self.gazing:
+            shared = min(v[mine], -v[other])  # closing values are > 0 for both lids
             if shared > 0.0:
-                dq[controls, 1] -= shared * extra
+                dq[controls, 1] += shared * extra
 
     def slide(self, buffer: np.ndarray) -> None:
         """Lid vertices slide round the eyeball: depth from their new height on their circle."""
