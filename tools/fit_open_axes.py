@@ -42,7 +42,6 @@ GRIDS = {
     "cheek_corner": [0.0, 0.25, 0.5, 0.75],
     "cheek_side": [0.0, 0.3, 0.6, 0.9],
     "corner_thrust": [0.0, 0.25, 0.5, 0.75],
-    "corner_back": [0.0, 0.15, 0.3, 0.45, 0.6],
     "corner_lip": [0.0, 0.3, 0.6, 0.9],
     "brow_spread": [0.0, 0.15, 0.3, 0.45],
     "squint_in": [0.0, 0.3, 0.6, 0.9, 1.2],
@@ -69,6 +68,10 @@ ANATOMY = {
                          "0.44 of the upper lip's midline (8.1) at 9.15, 0.47-0.49 of the lip below (8.5, 8.6) at "
                          "9.4 and 9.5 in the set's mouthLeft and mouthRight; not fitted, as only that one family "
                          "shifts the lips"),
+    "corner_back": (0.15, "a corner stretched out goes back beyond the skin's slope by 0.15 of its outward motion; not "
+                        "fitted: the set's optimum (0.45: the sculpted mouthStretch moves 2.4 0.67 cm back for 0.70 out)"
+                        " pulls the Song head's corner behind its lip lining in fear (a red drip at the corner, three-"
+                        "quarter view), 0.3 too; at 0.15 it is clean (the set's mean 0.5835 against 0.5817)"),
     "nose_dorsum": (0.75, "the skin of the nose's dorsum slides 0.75 as far as the tip moves up or down: 0.9-1.2 at "
                           "9.12 and 9.13, 0.7 at 9.14 in the set's mouthPress_L and cheekSquint_L; not fitted (the "
                           "set's figure is flat over 0.5-1.0)"),

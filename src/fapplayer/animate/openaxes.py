@@ -14,7 +14,8 @@ expressions left out of the fit):
   the face's horizontal profile at the corner's height (the frontmost skin within 0.2 MW0 of
   the corner's x) times its lateral motion; stretched out, it goes back, and further back by
   `corner_back` of its outward motion (it wraps round the dental arch, which curves back more
-  steeply than the skin: the sculpted mouthStretch moves 2.4 0.67 cm back for 0.70 out).
+  steeply than the skin: the sculpted mouthStretch moves 2.4 0.67 cm back for 0.70 out; held
+  below that, see data/open_axes.json).
   A corner also rides `corner_thrust` of the jaw's thrust (FAP 14).
 - **band**: the lips are a band between the corners: a lip point a share s of the half mouth
   width from the midline takes s x its corner's lateral motion and depth.
