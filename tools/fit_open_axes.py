@@ -72,6 +72,9 @@ ANATOMY = {
                         "fitted: the set's optimum (0.45: the sculpted mouthStretch moves 2.4 0.67 cm back for 0.70 out)"
                         " pulls the Song head's corner behind its lip lining in fear (a red drip at the corner, three-"
                         "quarter view), 0.3 too; at 0.15 it is clean (the set's mean 0.5835 against 0.5817)"),
+    "brow_slide": (0.7, "a brow slides 0.7 as far in depth as the forehead's profile slope says: the skin bunches as it "
+                       "rises and lifts off the bone a little (the set's browOuterUp: 4.3 and 4.5 go back 0.64 and 0.79"
+                       " of the slope times their rise); not fitted (only that family raises a brow)"),
     "nose_dorsum": (0.75, "the skin of the nose's dorsum slides 0.75 as far as the tip moves up or down: 0.9-1.2 at "
                           "9.12 and 9.13, 0.7 at 9.14 in the set's mouthPress_L and cheekSquint_L; not fitted (the "
                           "set's figure is flat over 0.5-1.0)"),

@@ -63,8 +63,9 @@ expressions left out of the fit):
   the skin under it along instead of bulging out over it (and showing its inner side); and it
   comes forward `chin_push` as far as a lower lip pushed out, so the lip does not stand out over
   the chin as a flap (fear's FAP 16).
-- **brow**: a brow slides on the forehead: in depth by the forehead's slope above it (its
-  vertical profile within 0.1 ES0) times its rise; a rising brow spreads out by `brow_spread` of
+- **brow**: a brow slides on the forehead: in depth by `brow_slide` of the forehead's slope
+  above it (its vertical profile within 0.1 ES0) times its rise (the skin bunches as it rises
+  and lifts off the bone a little); a rising brow spreads out by `brow_spread` of
   its rise, a falling one is drawn in by `brow_draw` of its fall (the corrugator's pull, at 45
   degrees, anatomy) and so meets its partner in a furrow; the pull is all the inner end's (4.1)
   and fades to none at the outer end (4.5) by a point's place along the brow, as the muscle
@@ -290,7 +291,7 @@ class OpenAxes:
         # brow: slide, spread as it rises, drawn in as it falls.
         for b in BROWS:
             if b in fp:
-                terms.append(Term(b, Z, b, Y, self._profile_slope(skin, b, Y, 0.1 * es0)))
+                terms.append(Term(b, Z, b, Y, c["brow_slide"] * self._profile_slope(skin, b, Y, 0.1 * es0)))
                 terms.append(Term(b, X, b, Y, c["brow_spread"], part=1))
                 terms.append(Term(b, X, b, Y, self._corrugator(b) * c["brow_draw"], part=-1))
         # lid lift (the squint's squeeze is not linear in the values: add()).
