@@ -314,3 +314,64 @@ def test_inner_brows_drawn_together_never_meet_and_fold_the_skin_between(anim):
     between = anim.brows.furrow_idx
     assert len(between) > 5
     assert (s[between, 2] - anim.rig.rest[between, 2]).min() < -0.05 * gap0
+
+
+def test_the_upper_lid_moves_as_a_sheet_and_folds_under_its_crease():
+    # The ICT head carries its crease points (3.13, 3.14): its lid's skin half way up moves with
+    # the margin, the crease itself stays (what the sculpted eyeLookDown and eyeWide do).
+    from fapplayer.animate.controls import LID_FOLD, MARGIN_MARK
+
+    anim = animator("ict")
+    rig, face = anim.rig, anim.face
+    lid, crease = face.feature_point("3.1"), face.feature_point("3.13")
+    folds = [c for c in rig.control_ids if c.startswith("3.1" + MARGIN_MARK)
+             and rig.rest[rig.control_vertex[c]][1] > lid[1] + 0.3 * LID_FOLD * (crease[1] - lid[1])]
+    assert folds  # a row above the margin
+    pose = anim.pose(values(f19=300.0))
+    step = 300.0 * face.fapu.IRISD
+    above = min(folds, key=lambda c: abs(rig.rest[rig.control_vertex[c]][0] - lid[0]))
+    i = rig.control_vertex[above]
+    moved = skin(anim, pose)[i] - rig.rest[i]
+    assert moved[1] < -0.8 * step  # down with the lid
+    assert abs(pose.feature_point("3.13")[1] - crease[1]) < 0.3 * step
+
+
+def test_a_lid_margin_closes_by_its_local_opening_and_opens_more_evenly():
+    # Closing, each margin control meets the other lid (gain: its local opening); opening, the
+    # tarsal plate lifts as one (gain ** LID_OPENING, what the sculpted eyeWide does).
+    from fapplayer.animate.controls import MARGIN_MARK, opening_gain
+
+    anim = animator("ict")
+    rig = anim.rig
+    step = 300.0 * anim.face.fapu.IRISD
+    j = next(j for j, c in enumerate(rig.control_ids) if c.startswith("3.1" + MARGIN_MARK) and 0.3 < rig.gains[c] < 0.7)
+    gain, c = rig.gains[rig.control_ids[j]], rig.control_of[j]
+    assert opening_gain(gain) > gain + 0.1
+    closing = anim.motion.displacements(values(f19=300.0))[c]
+    opening = anim.motion.displacements(values(f19=-300.0))[c]
+    assert closing[1] == pytest.approx(-gain * step, rel=1e-6)
+    assert opening[1] == pytest.approx(opening_gain(gain) * step, rel=1e-6)
+
+
+def test_an_upper_lid_going_down_with_the_gaze_moves_as_evenly_as_it_opens():
+    # Both lids down (the lower one opening): the shared part is the gaze's, the margin moves
+    # with its opening gain; a blink (the lower lid rising) closes by the local opening still.
+    from fapplayer.animate.controls import MARGIN_MARK, opening_gain
+
+    anim = animator("ict")
+    rig = anim.rig
+    step = 200.0 * anim.face.fapu.IRISD
+    j = next(j for j, c in enumerate(rig.control_ids) if c.startswith("3.1" + MARGIN_MARK) and 0.3 < rig.gains[c] < 0.7)
+    gain, c = rig.gains[rig.control_ids[j]], rig.control_of[j]
+    dq = anim.motion.displacements(values(f19=200.0, f21=-200.0)).copy()
+    anim.lids.follow_gaze(values(f19=200.0, f21=-200.0), dq)
+    assert dq[c, 1] == pytest.approx(-opening_gain(gain) * step, rel=1e-6)
+    dq = anim.motion.displacements(values(f19=200.0, f21=200.0)).copy()
+    anim.lids.follow_gaze(values(f19=200.0, f21=200.0), dq)
+    assert dq[c, 1] == pytest.approx(-gain * step, rel=1e-6)
+    # The lower lid rising with an opening upper one (the gaze goes up) likewise.
+    j = next(j for j, c in enumerate(rig.control_ids) if c.startswith("3.3" + MARGIN_MARK) and 0.3 < rig.gains[c] < 0.7)
+    gain, c = rig.gains[rig.control_ids[j]], rig.control_of[j]
+    dq = anim.motion.displacements(values(f21=200.0, f19=-200.0)).copy()
+    anim.lids.follow_gaze(values(f21=200.0, f19=-200.0), dq)
+    assert dq[c, 1] == pytest.approx(opening_gain(gain) * step, rel=1e-6)

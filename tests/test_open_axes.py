@@ -38,6 +38,8 @@ def test_a_corner_slides_round_the_teeth(anim):
     back = moved(anim, values(f6=-200.0), "2.4")  # drawn in (o, u): forward
     step = 200.0 * anim.face.fapu.MW
     assert out[2] < -0.2 * step and back[2] > 0.2 * step
+    # Out, it wraps round the dental arch: further back than the skin's slope brings it in.
+    assert -out[2] - back[2] > 0.9 * load_constants()["corner_back"] * step > 0.0
     # The lips between follow their corner (a band), the midline points stay on the midline.
     side = moved(anim, values(f6=200.0, f53=200.0), "2.6")
     assert 0.1 * step < side[0] < step
@@ -101,6 +103,17 @@ def test_the_mouth_shifts_as_a_whole_only_when_both_corners_do(anim):
     mw = anim.face.fapu.MW
     shift = moved(anim, values(f6=150.0, f7=-150.0, f53=150.0, f54=-150.0), "2.2")  # both to the face's left
     assert shift[0] > 0.5 * 150.0 * mw
+    # The lips' side points go with it as a body, not only their band's share of their corner.
+    for q in ("2.6", "2.7", "8.5", "8.6", "2.8", "2.9"):
+        if q in anim.face.feature_points:
+            assert moved(anim, values(f6=150.0, f7=-150.0, f53=150.0, f54=-150.0), q)[0] > 0.7 * shift[0], q
+    # The nose's base over the lip goes part of the way; stretched both ways, it stays.
+    share = load_constants()["nose_shift"]
+    for nose in ("9.15", "9.5", "9.4"):
+        if nose in anim.face.feature_points:
+            base = moved(anim, values(f6=150.0, f7=-150.0, f53=150.0, f54=-150.0), nose)
+            assert base[0] > 0.8 * share * shift[0] > 0.0, nose
+            assert abs(moved(anim, values(f6=150.0, f7=150.0, f53=150.0, f54=150.0), nose)[0]) < 0.1 * base[0], nose
 
 
 def test_a_brow_slides_on_the_forehead_spreads_as_it_rises_and_is_drawn_in_as_it_falls(anim):
@@ -110,8 +123,12 @@ def test_a_brow_slides_on_the_forehead_spreads_as_it_rises_and_is_drawn_in_as_it
     assert up[0] > 0.1 * 300.0 * ens  # out (the face's left)
     if anim.face.name.startswith("ICT"):
         assert up[2] < -0.1 * 300.0 * ens  # back, along ICT's forehead (Song's rises forward there)
-    down = moved(anim, values(f33=-300.0), "4.3")
-    assert down[0] < -0.5 * 300.0 * ens  # in, towards the midline
+    # Falling, drawn in by the corrugator: the inner end (4.1) as far as it falls, the middle
+    # (4.3) part of that, the outer end (4.5) not at all.
+    fall = 300.0 * ens * load_constants()["brow_draw"]
+    assert moved(anim, values(f31=-300.0), "4.1")[0] < -0.7 * fall  # (short of it where the brows meet)
+    assert -0.8 * fall < moved(anim, values(f33=-300.0), "4.3")[0] < -0.2 * fall
+    assert abs(moved(anim, values(f35=-300.0), "4.5")[0]) < 0.1 * fall
 
 
 def test_the_lids_follow_the_gaze(anim):
@@ -134,10 +151,39 @@ def test_points_no_fap_moves_follow_their_neighbours(anim):
         if nose in anim.face.feature_points:  # an upper lip raised lifts the nose's base with it
             up = moved(anim, values(**{f"f{k}": -200.0}), nose)
             assert up[1] == pytest.approx(share * 200.0 * mns, rel=1e-6), nose
+    ens, dorsum = anim.face.fapu.ENS, load_constants()["nose_dorsum"]
+    for q in ("9.12", "9.13", "9.14"):
+        if q in anim.face.feature_points and "9.3" in anim.face.feature_points:  # the nose's skin with its tip
+            assert moved(anim, values(f63=100.0), q)[1] == pytest.approx(dorsum * 100.0 * ens, rel=1e-6), q
+            assert abs(moved(anim, values(f64=100.0), q)[0]) < 0.2 * 100.0 * ens, q  # the bone does not bend
     if "3.9" not in anim.face.feature_points:
         pytest.skip("no point 3.9")
     rise = moved(anim, values(f21=200.0, f41=200.0), "3.9")
     assert rise[1] > 0.3 * 200.0 * anim.face.fapu.IRISD
+    assert rise[2] > 0.1 * rise[1]  # on the eyeball's front, what rises comes forward
+
+
+def test_a_squeezed_lower_lid_draws_the_cheek_in_but_one_that_follows_the_gaze_up_does_not(anim):
+    fps = anim.face.feature_points
+    if "3.9" not in fps and "5.3" not in fps:
+        pytest.skip("no point 3.9 nor 5.3")
+    for p in ("3.9", "5.3"):
+        if p not in fps:
+            continue
+        squint = moved(anim, values(f21=200.0), p)  # the lower lid closes, the upper one stays
+        assert squint[0] < -0.1 * 200.0 * anim.face.fapu.IRISD, p  # in towards the nose (the face's -x)
+        look_up = moved(anim, values(f21=200.0, f19=-300.0), p)  # both lids go up with the gaze
+        assert abs(look_up[0]) < 0.02 * abs(squint[0]), p
+
+
+def test_the_ear_moves_as_a_body(anim):
+    ens = anim.face.fapu.ENS
+    fps = anim.face.feature_points
+    others = [q for q in ("10.3", "10.5", "10.7", "10.9") if q in fps]
+    if "10.1" not in fps or not others:
+        pytest.skip("no ear points")
+    for q in others:  # raised at its top, the whole ear rises
+        assert moved(anim, values(f65=100.0), q)[1] == pytest.approx(100.0 * ens, rel=1e-6), q
 
 
 def test_the_shares_say_where_they_come_from():

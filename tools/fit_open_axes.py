@@ -45,6 +45,7 @@ GRIDS = {
     "corner_lip": [0.0, 0.3, 0.6, 0.9],
     "brow_spread": [0.0, 0.15, 0.3, 0.45],
     "squint_in": [0.0, 0.3, 0.6, 0.9, 1.2],
+    "squint_cheek": [0.0, 0.3, 0.6, 0.9],
 }
 ANATOMY = {
     "lip_outer_push": (0.95, "a lip pushed out goes forward as a body: the outer midpoint 0.95 as far as the inner one "
@@ -63,6 +64,20 @@ ANATOMY = {
     "chin_follow": (0.9, "the chin's boss (2.10) moves 0.86-0.98 as far as the outer lower lip (8.2) relative to the "
                          "jaw in the set's mouthClose, mouthLowerDown and mouthRollLower; not fitted, as the set's "
                          "encoding always sends 2.10's own FAP"),
+    "nose_shift": (0.45, "the nose's base (9.15, 9.5, 9.4) goes 0.45 of the way with the lips shifted sideways: "
+                         "0.44 of the upper lip's midline (8.1) at 9.15, 0.47-0.49 of the lip below (8.5, 8.6) at "
+                         "9.4 and 9.5 in the set's mouthLeft and mouthRight; not fitted, as only that one family "
+                         "shifts the lips"),
+    "corner_back": (0.15, "a corner stretched out goes back beyond the skin's slope by 0.15 of its outward motion; not "
+                        "fitted: the set's optimum (0.45: the sculpted mouthStretch moves 2.4 0.67 cm back for 0.70 out)"
+                        " pulls the Song head's corner behind its lip lining in fear (a red drip at the corner, three-"
+                        "quarter view), 0.3 too; at 0.15 it is clean (the set's mean 0.5835 against 0.5817)"),
+    "brow_slide": (0.7, "a brow slides 0.7 as far in depth as the forehead's profile slope says: the skin bunches as it "
+                       "rises and lifts off the bone a little (the set's browOuterUp: 4.3 and 4.5 go back 0.64 and 0.79"
+                       " of the slope times their rise); not fitted (only that family raises a brow)"),
+    "nose_dorsum": (0.75, "the skin of the nose's dorsum slides 0.75 as far as the tip moves up or down: 0.9-1.2 at "
+                          "9.12 and 9.13, 0.7 at 9.14 in the set's mouthPress_L and cheekSquint_L; not fitted (the "
+                          "set's figure is flat over 0.5-1.0)"),
     "gaze_side": (0.4, "the lid margin travels sideways 0.4 of the cornea's travel (no expression of the set "
                        "turns an eyeball)"),
     "gaze_lid": (0.8, "the upper lid follows 0.8 of the cornea's vertical travel (no expression of the set "

@@ -1,4 +1,4 @@
-"""Controls beyond the feature points: second-level samples, lid margins, FDP followers."""
+"""Controls beyond the feature points: second-level samples, lid margins and folds, FDP followers."""
 from __future__ import annotations
 
 import numpy as np
@@ -142,6 +142,59 @@ def lid_margin_controls(face: FaceModel, rest: np.ndarray, regions: dict[str, np
         for i, g in zip(idx, gain):
             if i != own[point] and g > 0 and not np.array_equal(rest[i], rest[own[point]]):
                 out[f"{point}{MARGIN_MARK}{int(i)}"] = (int(i), float(g))
+    return out
+
+
+#: The upper lid's skin below its crease moves with its margin as a sheet up to about half way
+#: to the crease (3.13) and folds above it: a row of controls at LID_FOLD of that height follows
+#: each margin control by LID_FOLD_SHARE of its gain (the sculpted eyeLookDown and eyeWide move the
+#: lid's skin 0.95-1.15 as far as 3.1 up to half way, 0.2-0.4 at three quarters, 0.05 at the crease).
+LID_FOLD = 0.5
+LID_FOLD_SHARE = 1.0
+#: The lid points whose margin controls follow them (LID_POINTS' own points).
+LID_ROOTS = ("3.1", "3.2", "3.3", "3.4")
+#: A lid margin closes by its local opening (so that it meets the other lid everywhere) but opens
+#: more evenly, the tarsal plate lifting as one: its gain g becomes g ** LID_OPENING (the sculpted
+#: eyeWide and eyeLookUp move margin vertices of gain 0.3, 0.47, 0.59, 0.7, 0.79, 0.88 by 0.45-0.54,
+#: 0.67, 0.78, 0.87, 0.95, 1.0 of their lid point).
+LID_OPENING = 0.5
+
+
+def opening_gain(gain: float) -> float:
+    """A lid control's gain as its lid opens, from its gain as it closes."""
+    return float(min(gain, 1.0) ** LID_OPENING) if gain < 1.0 else float(gain)
+
+
+#: Upper lid point -> its crease.
+CREASES = {"3.1": "3.13", "3.2": "3.14"}
+
+
+def lid_fold_controls(face: FaceModel, slices: dict[str, slice], rest: np.ndarray, margin: dict[str, tuple[int, float]],
+                      fp: dict[str, np.ndarray]) -> dict[str, tuple[int, float]]:
+    """Extra first-level controls on each upper lid's skin, LID_FOLD of the way from each margin
+    control up to the crease: {"3.1~i": (vertex i, gain)}, the frontmost skin vertex there."""
+    out: dict[str, tuple[int, float]] = {}
+    taken = {i for i, _ in margin.values()}
+    for point, crease in CREASES.items():
+        f = face.feature_points.get(point)
+        if f is None or crease not in fp or point not in fp or f.part not in slices:
+            continue
+        part = slices[f.part]
+        skin = rest[part]
+        rise = LID_FOLD * (fp[crease][1] - fp[point][1])
+        reach = 0.25 * abs(rise)
+        below = [(fp[point], 1.0)] + [(rest[i], gain) for cid, (i, gain) in margin.items()
+                                      if cid.split(MARGIN_MARK)[0] == point]
+        for at, gain in below:  # the lid point's own column too
+            target = at + np.array([0.0, rise, 0.0])
+            near = np.flatnonzero((np.abs(skin[:, 0] - target[0]) < reach) & (np.abs(skin[:, 1] - target[1]) < reach))
+            if not len(near):
+                continue
+            k = part.start + int(near[np.argmax(skin[near, 2])])
+            if k in taken:
+                continue
+            taken.add(k)
+            out[f"{point}{MARGIN_MARK}{k}"] = (k, gain * LID_FOLD_SHARE)
     return out
 
 

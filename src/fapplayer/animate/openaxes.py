@@ -12,15 +12,21 @@ expressions left out of the fit):
 
 - **corner**: a mouth corner that moves sideways slides round the teeth: forward by the slope of
   the face's horizontal profile at the corner's height (the frontmost skin within 0.2 MW0 of
-  the corner's x) times its lateral motion; stretched out, it goes back.
+  the corner's x) times its lateral motion; stretched out, it goes back, and further back by
+  `corner_back` of its outward motion (it wraps round the dental arch, which curves back more
+  steeply than the skin: the sculpted mouthStretch moves 2.4 0.67 cm back for 0.70 out; held
+  below that, see data/open_axes.json).
   A corner also rides `corner_thrust` of the jaw's thrust (FAP 14).
 - **band**: the lips are a band between the corners: a lip point a share s of the half mouth
   width from the midline takes s x its corner's lateral motion and depth.
 - **shift**: the lips move sideways as a whole only when both corners do: when the corners'
   motions a, b along x have one sign, the midline points take the larger (the sculpted mouthLeft:
   the midline 1.36-1.61 cm with corners 0.64 and 1.51), the chin's soft tissue under the lower
-  lip (2.10) with them; on the jaw (2.3, 8.2, 2.10) only what the jaw's own shift (FAP 15) does
-  not already carry, so a jaw moved sideways does not move its lip twice.
+  lip (2.10) with them, and the lips' side points the part of it their band share s does not
+  give them, 1 - s (the lips move as a body between the corners: 1.1-1.7 cm there too); on the jaw (2.3, 8.2, 2.10) only what the jaw's own shift (FAP 15) does
+  not already carry, so a jaw moved sideways does not move its lip twice. The nose's base over
+  the upper lip (9.15, 9.5, 9.4) goes `nose_shift` of the way (the sculpted mouthLeft: 0.44-0.49
+  of the lip below it).
 - **lip depth**: the inner lip's side points take `lip_side` of their midpoint's depth (2.3 for
   the lower lip, 2.2 for the upper), the outer lip's midpoint a share of it and its side points
   both shares: pushed out (16, 17 above 0) a lip goes forward as a body, its outer contour by
@@ -29,11 +35,20 @@ expressions left out of the fit):
   by `corner_lip` of their mean protrusion (the lip is a band between its corners; a pucker
   brings them along).
 - **follow**: points no FAP moves follow their neighbours: the lower lid's cheek edge (3.9) half
-  its lid's point and half the cheekbone (5.3); the lid's crease (3.13) `crease_lid` of its lid
+  its lid's point and half the cheekbone (5.3), the lid's half sliding on the eyeball (forward
+  by the slope of the sphere about the eyeball's centre through 3.9 as it rises: the sculpted
+  eyeLookUp/Down and eyeSquint bring 3.9 0.5-0.7 as far forward as its lid rises); the lid's crease (3.13) `crease_lid` of its lid
   and `crease_brow` of the brow's middle; the bow's peaks (8.9, 8.10) the outer lip's midpoint and
   side point by their place between them; the nose's base (9.15 under the tip, 9.5 and 9.4 beside
   the nostrils) `nose_base` of the vertical motion of the upper lip below it (8.1; 8.5, 8.6: in
   the set's mouthUpperUp, mouthShrugUpper and mouthRollUpper they go 0.33-0.68 as far).
+- **ear**: the auricle is cartilage: its points (10.1, 10.3, 10.5, 10.7, 10.9) rise and fall with
+  its top (10.1, FAP 65) as one body (the sculpted browOuterUp and cheekSquint move all five
+  alike, 0.05 and -0.08 cm). A pull (10.3, FAP 67) swings the rim out about the ear's root and
+  stays its own point's.
+- **nose**: the skin of the nose's dorsum (9.12, 9.13, 9.14) slides up and down `nose_dorsum`
+  as far as the tip (9.3, FAP 63); it does not bend sideways with it (the bone does not). (The
+  bridge between the eyes, 9.6 and 9.7, too gained nothing more and reached the lids' sockets.)
 - **cheek**: the cheek (5.1) rises `cheek_lift` of the cheekbone's lift (5.3), and a rising
   cheek bunches forward by `cheek_forward` of its rise. Beside the mouth it goes with the outer
   corner (8.3, else 2.4): up and down by `cheek_corner` of the corner's motion (the sculpted
@@ -48,13 +63,19 @@ expressions left out of the fit):
   the skin under it along instead of bulging out over it (and showing its inner side); and it
   comes forward `chin_push` as far as a lower lip pushed out, so the lip does not stand out over
   the chin as a flap (fear's FAP 16).
-- **brow**: a brow slides on the forehead: in depth by the forehead's slope above it (its
-  vertical profile within 0.1 ES0) times its rise; a rising brow spreads out by `brow_spread` of
+- **brow**: a brow slides on the forehead: in depth by `brow_slide` of the forehead's slope
+  above it (its vertical profile within 0.1 ES0) times its rise (the skin bunches as it rises
+  and lifts off the bone a little); a rising brow spreads out by `brow_spread` of
   its rise, a falling one is drawn in by `brow_draw` of its fall (the corrugator's pull, at 45
-  degrees, anatomy: the sculpted set has no falling brow) and so meets its partner in a furrow.
-- **squint**: as a lower lid rises, its cheek edge (3.9) moves in towards the nose by
-  `squint_in` of the rise (the orbicularis closes towards the inner corner; the lid's margin
-  itself stays over its partner's, so that closing lids meet).
+  degrees, anatomy) and so meets its partner in a furrow; the pull is all the inner end's (4.1)
+  and fades to none at the outer end (4.5) by a point's place along the brow, as the muscle
+  inserts into the inner half (the sculpted cheekSquint and eyeLookDown lower 4.3 and 4.5 by
+  0.02-0.1 cm and draw neither in).
+- **squint**: a lower lid squeezed up (its rise less the upper lid's, when that rises too: a lid
+  that follows the gaze up is not squeezed) draws its cheek edge (3.9) in towards the nose by
+  `squint_in` of the squeeze and the cheekbone's skin (5.3) by `squint_cheek` (the orbicularis
+  closes towards the inner corner; the lid's margin itself stays over its partner's, so that
+  closing lids meet).
 - **lid lift**: a cheek that rises lifts the lower lid by `lid_lift` of its rise, where the lid's
   own FAP is not sent.
 - **gaze**: the lids follow the eye: the margins move sideways by `gaze_side` of the cornea's
@@ -84,7 +105,8 @@ X, Y, Z = 0, 1, 2
 RIGHT_OF = {"2.4": "2.5", "2.6": "2.7", "2.8": "2.9", "8.3": "8.4", "8.5": "8.6", "8.7": "8.8", "8.10": "8.9",
             "3.1": "3.2", "3.3": "3.4", "3.7": "3.8", "3.9": "3.10", "3.11": "3.12", "3.13": "3.14",
             "4.1": "4.2", "4.3": "4.4", "4.5": "4.6", "5.1": "5.2", "5.3": "5.4", "9.1": "9.2", "9.5": "9.4",
-            "9.13": "9.14", "9.7": "9.6"}
+            "9.13": "9.14", "9.7": "9.6", "10.1": "10.2", "10.3": "10.4", "10.5": "10.6", "10.7": "10.8",
+            "10.9": "10.10"}
 CORNERS = ("2.4", "8.3")
 #: The lip points of the band (left and midline), with the lip's inner midpoint whose depth they share.
 UPPER_LIP = ("2.6", "8.5", "8.10", "2.2", "8.1")
@@ -92,7 +114,10 @@ LOWER_LIP = ("2.8", "8.7", "2.3", "8.2")
 MIDLINE_LIPS = ("2.2", "2.3", "8.1", "8.2")
 #: The midline points the lips' sideways shift moves: above the jaw, and on it.
 SHIFTED_UPPER, SHIFTED_LOWER = ("2.2", "8.1"), ("2.3", "8.2", "2.10")
+#: The nose's base over the upper lip, which a shift of the lips takes part of the way.
+SHIFTED_NOSE = ("9.15", "9.5", "9.4")
 BROWS = ("4.1", "4.3", "4.5")
+EAR = ("10.1", "10.3", "10.5", "10.7", "10.9")
 
 
 def load_constants() -> dict[str, float]:
@@ -162,9 +187,10 @@ class OpenAxes:
         self._matrix = self._build(index, len(rig.controls))
         self._gaze(index, eyes, c)
         self._features = np.zeros(2 * N_FAPS)
-        self._shift = self._shift_setup(index, len(rig.controls))
+        self._shift = self._shift_setup(index, c["nose_shift"])
         #: The cheeks' puffs (the puff rule), for the cheeks' domes (cheeks.py).
         self.puffs = self._puff_setup(index, skin, c)
+        self._squeeze = self._squeeze_setup(index, c)
 
     # ------------------------------------------------------------------ set-up
     def side(self, fid: str) -> float:
@@ -209,6 +235,8 @@ class OpenAxes:
         slope = {p: self._profile_slope(skin, p, X, 0.2 * mw0) for p in CORNERS if p in fp}
         for p, s in slope.items():
             terms.append(Term(p, Z, p, X, s))
+            # Stretched out, it also goes back round the teeth, beyond the skin's own slope.
+            terms.append(Term(p, Z, p, X, -c["corner_back"], part=1))
             # The corner joins a lip that rides the jaw to one that does not: it takes a share
             # of the jaw's thrust (the sculpted jawForward: 0.57 cm of the chin's 1.09).
             terms.append(Term(p, Z, "2.1", Z, c["corner_thrust"]))
@@ -241,6 +269,13 @@ class OpenAxes:
             if all(p in fp for p in ("8.1", "8.5", "8.10")):
                 t = float(np.clip((fp["8.10"][0] - fp["8.1"][0]) / (fp["8.5"][0] - fp["8.1"][0]), 0.0, 1.0))
                 terms += [Term("8.10", axis, "8.1", axis, 1.0 - t), Term("8.10", axis, "8.5", axis, t)]
+        # ear: the auricle is cartilage, raised as a body with its top (10.1).
+        for q in EAR:
+            if q != "10.1":
+                terms.append(Term(q, Y, "10.1", Y, 1.0))
+        # nose: the skin of the dorsum slides up and down with the tip.
+        for q in ("9.12", "9.13"):
+            terms.append(Term(q, Y, "9.3", Y, c["nose_dorsum"]))
         # cheek; the chin's boss under the lower lip.
         terms.append(Term("5.1", Y, "5.3", Y, c["cheek_lift"]))
         mouth_corner = "8.3" if "8.3" in fp else "2.4"
@@ -256,13 +291,26 @@ class OpenAxes:
         # brow: slide, spread as it rises, drawn in as it falls.
         for b in BROWS:
             if b in fp:
-                terms.append(Term(b, Z, b, Y, self._profile_slope(skin, b, Y, 0.1 * es0)))
+                terms.append(Term(b, Z, b, Y, c["brow_slide"] * self._profile_slope(skin, b, Y, 0.1 * es0)))
                 terms.append(Term(b, X, b, Y, c["brow_spread"], part=1))
-                terms.append(Term(b, X, b, Y, c["brow_draw"], part=-1))
-        # squint and lid lift (the lower lid and its cheek edge).
-        terms.append(Term("3.9", X, "3.3", Y, -c["squint_in"], part=1))
+                terms.append(Term(b, X, b, Y, self._corrugator(b) * c["brow_draw"], part=-1))
+        # lid lift (the squint's squeeze is not linear in the values: add()).
+        # The lid's half of its cheek edge's rise slides on the eyeball's front, forward as it rises.
+        if "l" in eyes and "3.9" in fp:
+            centre, edge = eyes["l"][0], fp["3.9"]
+            if edge[2] > centre[2]:
+                terms.append(Term("3.9", Z, "3.3", Y, -0.5 * (edge[1] - centre[1]) / (edge[2] - centre[2])))
         terms.append(Term("3.3", Y, "5.3", Y, c["lid_lift"]))
         return terms
+
+    def _corrugator(self, brow: str) -> float:
+        """How much of the corrugator's medial pull a brow point takes: all of it at the inner end
+        (4.1), none at the outer (4.5), between by its place along the brow."""
+        inner, outer = self._fp.get("4.1"), self._fp.get("4.5")
+        if inner is None or outer is None or outer[0] == inner[0]:
+            return 1.0
+        t = (self._fp[brow][0] - inner[0]) / (outer[0] - inner[0])
+        return float(np.clip(1.0 - t, 0.0, 1.0))
 
     def _source_row(self, source: str, axis: int, part: int) -> np.ndarray:
         """(136,) the source's own-FAP displacement along `axis` (its own frame) over the split values."""
@@ -313,16 +361,48 @@ class OpenAxes:
                         # pitch > 0 turns the gaze down: the cornea goes to -y.
                         m[ctrl, Y, half + f.pitch - 1] -= vertical * radius * au
 
-    def _shift_setup(self, index, n: int):
+    def _shift_setup(self, index, nose_shift: float):
         """Controls of the midline points above and on the jaw, the corners' motion along the
-        face's x per FAP value (left, right) and the jaw's (2.1's shift)."""
-        upper = [c for p in SHIFTED_UPPER for c, _ in index.get(p, ())]
-        lower = [c for p in SHIFTED_LOWER for c, _ in index.get(p, ())]
+        face's x per FAP value (left, right), the jaw's (2.1's shift), and the nose base's controls
+        with their share of the shift."""
+        def group(midline, lip):
+            # The midline points take the whole shift, the lip's side points what the band
+            # (their share s of their corner's motion) does not give them: 1 - s of it.
+            out = [(c, 1.0) for p in midline for c, _ in index.get(p, ())]
+            for q in lip:
+                for side_point in (q, RIGHT_OF.get(q)):
+                    if side_point in self._fp and side_point not in MIDLINE_LIPS and side_point not in CORNERS:
+                        out += [(c, g * (1.0 - self._share(side_point))) for c, g in index.get(side_point, ())]
+            return np.array([c for c, _ in out], int), np.array([w for _, w in out])
+
+        upper = group(SHIFTED_UPPER, UPPER_LIP)
+        lower = group(SHIFTED_LOWER, LOWER_LIP)
         rows = [self._source_row(p, X, 0)[:N_FAPS] * (self.side(p) or 1.0) for p in ("2.4", "2.5") if p in self._fp]
-        if len(rows) != 2 or not (upper or lower):
+        if len(rows) != 2 or not (len(upper[0]) or len(lower[0])):
             return None
         jaw = self._source_row("2.1", X, 0)[:N_FAPS] if "2.1" in self._fp else np.zeros(N_FAPS)
-        return np.array(upper, int), np.array(lower, int), np.array(rows), jaw
+        nose = [(c, g) for p in SHIFTED_NOSE for c, g in index.get(p, ())]
+        return (upper, lower, np.array(rows), jaw,
+                np.array([c for c, _ in nose], int), nose_shift * np.array([g for _, g in nose]))
+
+    def _squeeze_setup(self, index, c: dict[str, float]) -> list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
+        """Per eye: its lower and upper lid's rise per FAP value (68,) each, and the controls the
+        squeeze draws in with their face-x displacement per unit squeeze (rule squint)."""
+        out = []
+        for upper, lower, edge, bone in (("3.1", "3.3", "3.9", "5.3"), ("3.2", "3.4", "3.10", "5.4")):
+            if upper not in self._fp or lower not in self._fp:
+                continue
+            controls, pull = [], []
+            for target, share in ((edge, c["squint_in"]), (bone, c["squint_cheek"])):
+                if target not in self._fp:
+                    continue
+                for ctrl, gain in index.get(target, ()):
+                    controls.append(ctrl)
+                    pull.append(-share * gain * (self.side(target) or 1.0))
+            if controls:
+                out.append((self._source_row(lower, Y, 0)[:N_FAPS], self._source_row(upper, Y, 0)[:N_FAPS],
+                            np.array(controls, int), np.array(pull)))
+        return out
 
     def _puff_setup(self, index, skin: np.ndarray, c: dict[str, float]) -> list[Puff]:
         """Per cheek (5.1, 5.2) with a puff FAP: its controls and its skin's normal, in the lateral frame."""
@@ -361,15 +441,22 @@ class OpenAxes:
             excess = self.puff_excess(p, v, sent)
             if excess:
                 dq[p.controls] += excess * p.gains[:, None] * p.ratio
+        for lower, upper, controls, pull in self._squeeze:
+            # The lower lid's rise that the upper lid does not share: a lid looking up with the
+            # gaze is not squeezed.
+            squeeze = float(lower @ v) - max(float(upper @ v), 0.0)
+            if squeeze > 0.0:
+                dq[controls, X] += squeeze * pull
         if self._shift is not None:
-            upper, lower, rows, jaw = self._shift
+            upper, lower, rows, jaw, nose, nose_gain = self._shift
             a, b = rows @ v  # the corners' motion along the face's x
             if a * b > 0:
                 m = np.sign(a) * max(abs(a), abs(b))
-                dq[upper, X] += m
+                dq[upper[0], X] += m * upper[1]
+                dq[nose, X] += m * nose_gain
                 beyond = m - jaw @ v  # what the jaw's own shift does not already carry
                 if beyond * m > 0:
-                    dq[lower, X] += beyond
+                    dq[lower[0], X] += beyond * lower[1]
 
     @staticmethod
     def puff_excess(p: Puff, v: np.ndarray, sent: np.ndarray | None) -> float:

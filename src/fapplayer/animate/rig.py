@@ -16,7 +16,9 @@
   that follows an inner-lip point moves as the lip does and may.
 - Fixed: a bounding lattice around every part, so far parts (skull, neck) stay put.
 - Extra first-level controls (controls.py): lid-margin vertices that follow their lid FAP in
-  proportion to the local opening, and FDP followers on deformed parts.
+  proportion to the local opening, a row on each upper lid's skin half way to its crease that
+  follows the margin below it (the lid moves as a sheet and folds under the crease), and FDP
+  followers on deformed parts.
 - Skin just outside a region blends from the region's field to the free one (_blend_bands).
 
 Faces that carry no regions (loaded meshes) get them derived (regions.derive_regions).
@@ -32,7 +34,8 @@ from ..face import FaceModel
 from ..geometry import smoothstep
 from ..meshgraph import weld_ids
 from .anatomy import skull_factors
-from .controls import (LINED_POINTS, MARGIN_MARK, clear_of, follower_controls, lid_margin_controls, lid_margins, lining_controls,
+from .controls import (LID_ROOTS, LINED_POINTS, MARGIN_MARK, clear_of, follower_controls, lid_fold_controls,
+                       lid_margin_controls, lid_margins, lining_controls, opening_gain,
                        mirror_points, mirror_sample, nearest_index)
 from .lowlevel import NOT_SKIN
 from .regions import (CHEEKS, CORNERS, EARS, JAW, L_BROW, L_LOWER_LID, L_UPPER_LID, LEFT_EYE, LOWER_LIP, NOSE,
@@ -89,6 +92,7 @@ class Rig:
     warnings: list[str] = None  # what the rig could not place (lid controls), one line each
     margins: dict[str, np.ndarray] = None  # lid region -> its visible margin (indices into rest)
     skull_factor: np.ndarray = None  # (n,) share of its DFFD motion each vertex keeps (anatomy)
+    opening_gains: dict[str, float] = None  # lid controls -> their gain as their lid opens (FAP below 0)
 
 
 def _cavity_vertices(face: FaceModel, names: list[str], slices: dict[str, slice], weld: np.ndarray) -> np.ndarray:
@@ -237,6 +241,7 @@ def build_rig(face: FaceModel, eyes: dict[str, tuple[np.ndarray, float]], cache:
     gains = {}
     margins, rig_warnings = lid_margins(face, names, slices, rest, regions, welded)
     extra = lid_margin_controls(face, rest, regions, margins, fp, control_vertex, rig_warnings)
+    extra.update(lid_fold_controls(face, slices, rest, extra, fp))
     extra.update(follower_controls(face, slices, control_vertex))
     extra.update(lining_controls(face, slices, rest, control_vertex, weld_ids(rest)))
     for lid_id, (i, gain) in extra.items():
@@ -311,7 +316,8 @@ def build_rig(face: FaceModel, eyes: dict[str, tuple[np.ndarray, float]], cache:
     everything = np.concatenate([p.vertices for p in face.parts.values()])
     lattice = dffd.bounding_lattice(everything)
     rig = Rig(names, slices, rest, tuple(control_ids), control_of, controls, second, second_region, regions,
-              derived, control_vertex, gains, warnings=rig_warnings, margins=margins)
+              derived, control_vertex, gains, warnings=rig_warnings, margins=margins,
+              opening_gains={c: opening_gain(g) for c, g in gains.items() if c.split(MARGIN_MARK)[0] in LID_ROOTS})
     bands = _blend_bands(rest, regions, control_vertex, region_sources, taken, scale)
     rig.deformer = dffd.Deformer.build(rest, controls, second, lattice, second_groups=second_groups,
                                        vertex_groups=vertex_groups, blend_bands=bands, cache=cache)
