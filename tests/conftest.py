@@ -43,6 +43,28 @@ def named_face(name: str):
     return default_face()
 
 
+_ANIMATORS: dict = {}
+
+
+def named_animator(name: str):
+    """An Animator of `named_face(name)`, built once for the whole run (the rig's tests share it)."""
+    from fapplayer.animate import Animator
+
+    if name not in _ANIMATORS:
+        _ANIMATORS[name] = Animator(named_face(name))
+    return _ANIMATORS[name]
+
+
+def fap_values(**faps: float):
+    """68 FAP values from keywords f1..f68 (`fap_values(f3=800, f14=-600)`), the others 0."""
+    import numpy as np
+
+    v = np.zeros(68)
+    for k, value in faps.items():
+        v[int(k[1:]) - 1] = value
+    return v
+
+
 @pytest.fixture(autouse=True, scope="session")
 def _isolated_cache_dir(tmp_path_factory):
     """Every test (and every subprocess it starts) caches DFFD matrices in one temporary folder

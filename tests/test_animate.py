@@ -437,3 +437,14 @@ def test_song_regions_put_each_feature_point_on_its_side():
     side = {p: where.get(anim.rig.control_vertex[p]) for p in ("2.2", "8.1", "2.3", "8.2", "3.1", "3.3", "3.2", "3.4")}
     assert side == {"2.2": "upper_lip", "8.1": "upper_lip", "2.3": "lower_lip", "8.2": "lower_lip",
                     "3.1": "l_upper_eyelid", "3.3": "l_lower_eyelid", "3.2": "r_upper_eyelid", "3.4": "r_lower_eyelid"}
+
+
+def test_a_face_with_nothing_to_deform_is_one_error():
+    from dataclasses import replace
+
+    from fapplayer.errors import FaceFormatError
+
+    face = named_face("symmetric")
+    rigid = {n: (replace(p, role="other") if p.role == "skin" else p) for n, p in face.parts.items()}
+    with pytest.raises(FaceFormatError, match="expected a part with the role 'skin' to animate"):
+        Animator(replace(face, parts=rigid))

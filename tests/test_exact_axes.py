@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import named_face
+from conftest import fap_values, named_animator
 
 from fapplayer.animate import Animator
 from fapplayer.animate.exact import sent_faps
@@ -13,21 +13,12 @@ from fapplayer.animate.openaxes import load_constants
 from fapplayer.mpeg4 import FAPS
 from fapplayer.stream import FapStream
 
-_CACHE: dict[str, Animator] = {}
+values = fap_values
 
 
 @pytest.fixture(scope="module", params=["ict", "song"])
 def anim(request) -> Animator:
-    if request.param not in _CACHE:
-        _CACHE[request.param] = Animator(named_face(request.param))
-    return _CACHE[request.param]
-
-
-def values(**faps: float) -> np.ndarray:
-    v = np.zeros(68)
-    for k, value in faps.items():
-        v[int(k[1:]) - 1] = value
-    return v
+    return named_animator(request.param)
 
 
 def moved(anim: Animator, pose, fid: str) -> np.ndarray:

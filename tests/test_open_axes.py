@@ -7,26 +7,17 @@ from importlib import resources
 
 import numpy as np
 import pytest
-from conftest import named_face
+from conftest import fap_values, named_animator
 
 from fapplayer.animate import Animator
 from fapplayer.animate.openaxes import load_constants
 
-_CACHE: dict[str, Animator] = {}
+values = fap_values
 
 
 @pytest.fixture(scope="module", params=["ict", "song"])
 def anim(request) -> Animator:
-    if request.param not in _CACHE:
-        _CACHE[request.param] = Animator(named_face(request.param))
-    return _CACHE[request.param]
-
-
-def values(**faps: float) -> np.ndarray:
-    v = np.zeros(68)
-    for k, value in faps.items():
-        v[int(k[1:]) - 1] = value
-    return v
+    return named_animator(request.param)
 
 
 def moved(anim: Animator, v: np.ndarray, fid: str, sent=None) -> np.ndarray:

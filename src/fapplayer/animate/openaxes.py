@@ -95,7 +95,7 @@ from importlib import resources
 
 import numpy as np
 
-from ..face import FaceModel
+from ..face import FaceModel, FacePart
 from ..mpeg4 import FAPS, N_FAPS
 from .fap_numbers import EYE_FAPS, OPEN_JAW
 from .rig import Rig
@@ -189,7 +189,7 @@ class OpenAxes:
         self._features = np.zeros(2 * N_FAPS)
         self._shift = self._shift_setup(index, c["nose_shift"])
         #: The cheeks' puffs (the puff rule), for the cheeks' domes (cheeks.py).
-        self.puffs = self._puff_setup(index, skin, c)
+        self.puffs = self._puff_setup(index, surface, c)
         self._squeeze = self._squeeze_setup(index, c)
 
     # ------------------------------------------------------------------ set-up
@@ -404,19 +404,21 @@ class OpenAxes:
                             np.array(controls, int), np.array(pull)))
         return out
 
-    def _puff_setup(self, index, skin: np.ndarray, c: dict[str, float]) -> list[Puff]:
-        """Per cheek (5.1, 5.2) with a puff FAP: its controls and its skin's normal, in the lateral frame."""
+    def _puff_setup(self, index, surface: FacePart | None, c: dict[str, float]) -> list[Puff]:
+        """Per cheek (5.1, 5.2) with a puff FAP: its controls and its skin's normal, in the lateral
+        frame (none on a face without a skin part: no normal to bulge along)."""
         from scipy.spatial import cKDTree
 
         out = []
-        tree = cKDTree(skin) if len(skin) else None
+        if surface is None or not len(surface.vertices):
+            return out
+        tree = cKDTree(surface.vertices)
         normals = None
         for cheek, corner in (("5.1", "8.3" if "8.3" in self._fp else "2.4"), ("5.2", "8.4" if "8.4" in self._fp else "2.5")):
             puff = [f for f in FAPS if f.kind == "translation" and f.feature_point == cheek and abs(f.direction[X]) > 0]
-            if cheek not in self._fp or corner not in self._fp or not puff or cheek not in index or tree is None:
+            if cheek not in self._fp or corner not in self._fp or not puff or cheek not in index:
                 continue
             if normals is None:
-                surface = max((p for p in self.face.parts.values() if p.role == "skin"), key=lambda p: len(p.vertices))
                 normals = surface.vertex_normals()
             n = normals[tree.query(self._fp[cheek])[1]]
             ratio = np.array([0.0, n[Y], n[Z]]) / max(abs(float(n[X])), 1e-9)

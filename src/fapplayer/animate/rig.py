@@ -30,6 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import dffd
+from ..errors import FaceFormatError
 from ..face import FaceModel
 from ..geometry import smoothstep
 from ..meshgraph import weld_ids
@@ -215,6 +216,9 @@ def _fold_skull(face: FaceModel, rig: Rig, rig_warnings: list[str]) -> None:
 def build_rig(face: FaceModel, eyes: dict[str, tuple[np.ndarray, float]], cache: bool = True) -> Rig:
     """Set up the two-level DFFD of `face` (eyes: the eyeball spheres, for deriving lid regions)."""
     names = [n for n, p in face.parts.items() if p.role in DEFORMED_ROLES]
+    if not names:  # nothing to deform: a face whose every part is rigid, hidden or a lash
+        raise FaceFormatError(f"face {face.name!r}: expected a part with the role 'skin' to animate, found "
+                              + ", ".join(f"{n} ({p.role})" for n, p in face.parts.items()))
     slices, start = {}, 0
     for n in names:
         slices[n] = slice(start, start + len(face.parts[n].vertices))
