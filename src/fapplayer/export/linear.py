@@ -54,12 +54,12 @@ CORRECTIVE = 0.003
 ASYMMETRY = 0.0015
 #: Below this a vertex is not moved by a probe.
 STILL = 1.5e-7
-#: A target leaves out the vertices it moves less than this at weight 1 (30 micrometres on the
-#: built-in head, far below what shows, and a third of the targets' bytes: DFFD's support is
-#: wide and thin at its edge; at 10 micrometres the 10 s stream's file was 6.12 MB, at 30 it is
-#: 5.45). What the dropped rows add up to in a frame is measured with the rest of its miss, and
-#: held to the bound by residual.py.
-SPARSE = 4.5e-4
+#: A target leaves out the vertices it moves less than this at weight 1 (40 micrometres on the
+#: built-in head, far below what shows, and over a third of the targets' bytes: DFFD's support is
+#: wide and thin at its edge; with the rig of issue 24's third round the 10 s stream's file is
+#: 5.89 MB at 30 micrometres and 5.69 at 40, against the goal of 6). What the dropped rows add up to in a frame
+#: is measured with the rest of its miss, and held to the bound by residual.py.
+SPARSE = 6e-4
 #: Tikhonov damping of the per-frame fit, relative to the mean diagonal of the normal matrix.
 DAMPING = 1e-6
 #: Joint weights below this are left out of a vertex's skin (the others renormalised).
