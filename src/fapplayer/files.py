@@ -122,7 +122,6 @@ def check_writable(path: str | os.PathLike) -> None:
         raise OutputError(f"no space left on the device of {folder} ({free} bytes free)", out)
 
 
-
 #: The files of the `one_commit` block under way in this thread (None: each file moves alone).
 _GROUP: ContextVar[list | None] = ContextVar("fapplayer_one_commit", default=None)
 

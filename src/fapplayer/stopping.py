@@ -18,8 +18,8 @@ line also gives a deadline (`watch(deadline=...)`): if the run has not ended tha
 signal, a watchdog thread ends it (`hard_stop`): the clean-ups registered with `add_cleanup` run
 (partials.py removes this process's partial files and the folders made for them), the one
 `error:` line is printed, and the process exits 128 + N; its children die with it
-(`child_dying_with_parent`, `die_with_parent`). Within `deferred()` a signal is only recorded, for code that polls
-`stopped_by()` where an exception cannot be raised (a C library's callback).
+(`child_dying_with_parent`, `die_with_parent`). Within `deferred()` a signal is only recorded,
+for code that polls `stopped_by()` where an exception cannot be raised (a C library's callback).
 
 Nothing is recorded unless the handlers are installed (`watch`: the command line, and a batch
 run from Python), so the rest of the Python API is unaffected.
