@@ -114,6 +114,9 @@ class DocumentBuilder:
     def __init__(self, rig: LinearRig):
         self.rig = rig
         self.face = rig.animator.face
+        from ..render.surfaces import seen_inside
+
+        self.inside = seen_inside(self.face)  # an unlined mouth's skin: both sides drawn, as play draws it
         self.doc = Gltf()
         self.doc.json["asset"]["generator"] = "fapplayer"
         self.nodes: dict[str, int] = {}
@@ -188,7 +191,7 @@ class DocumentBuilder:
                            "color": [float(c) for c in np.asarray(part.color, float)[:3]]}}
         if blend:
             item["alphaMode"] = "BLEND"
-        if not single_sided(part, blend):
+        if not single_sided(part, blend, part.name in self.inside):
             item["doubleSided"] = True
         return self.doc.add("materials", item)
 

@@ -169,30 +169,9 @@ class DrawKey:
 
 def draw_key(part: FacePart, textured: bool, alpha: float, inside_seen: bool = False) -> DrawKey:
     """The key of a part drawn with (`textured`) or without its texture, at colour alpha `alpha`;
-    `inside_seen`: its inside can be seen (through an open mouth), so its back faces are drawn."""
+    `inside_seen`: its inside can be seen (surfaces.seen_inside), so its back faces are drawn."""
     blend = bool(textured and has_transparency(part.texture)) or alpha < 1.0
-    return DrawKey(id(part.texture) if textured else None, blend, single_sided(part, blend) and not inside_seen)
-
-
-def mouth_unlined(face) -> bool:
-    """Whether nothing lines the face's mouth (a face with lip feature points): no part with a
-    "mouth_cavity" region is stitched
-    to the skin (shares a vertex position with another skin part, as ICT's mouth socket does at
-    the lips). Then an open mouth shows the inside of the skin, whose back faces must be drawn,
-    or the background shows through the head (the Song head, whose throat hangs behind an open
-    mouth: at three-quarter with the jaw open, in profile between parted lips)."""
-    def rows(part) -> np.ndarray:  # each vertex's position as one comparable item
-        v = np.ascontiguousarray(part.vertices, dtype=np.float64)
-        return v.view(np.dtype((np.void, 24))).ravel()
-
-    if not any(p in face.feature_points for p in ("2.2", "2.3", "8.1", "8.2")):
-        return False  # no mouth
-    skin = [p for p in face.parts.values() if p.role == "skin"]
-    for cavity in (p for p in face.parts.values() if "mouth_cavity" in p.regions):
-        lining = rows(cavity)
-        if any(q is not cavity and np.isin(rows(q), lining).any() for q in skin):
-            return False
-    return True
+    return DrawKey(id(part.texture) if textured else None, blend, single_sided(part, blend, inside_seen))
 
 
 def draw_batches(keys: dict[str, DrawKey]) -> list[list[str]]:

@@ -105,7 +105,8 @@ class Renderer:
 
         import pyrender  # only now: select_backend() has set PYOPENGL_PLATFORM
 
-        from .gpu import GpuBatch, TimedRenderer, draw_batches, draw_key, mouth_unlined
+        from .gpu import GpuBatch, TimedRenderer, draw_batches, draw_key
+        from .surfaces import seen_inside
 
         self._pyrender = pyrender
         # FLAT: colours arrive lit from the vertices (lighting.py); pyrender only rasterises.
@@ -121,9 +122,8 @@ class Renderer:
         # Role "hidden" (shading shells, a cornea) is animated like the rest but never drawn.
         drawn = {name: part for name, part in face.parts.items() if part.role != "hidden"}
         self.hidden = frozenset(face.parts) - frozenset(drawn)
-        unlined = mouth_unlined(face)
-        keys = {name: draw_key(part, is_textured(part), part_alpha(part), unlined and part.role == "skin")
-                for name, part in drawn.items()}
+        inside = seen_inside(face)
+        keys = {name: draw_key(part, is_textured(part), part_alpha(part), name in inside) for name, part in drawn.items()}
         drawing_side = int(max(width, height) * backend_module(self.backend).SUPERSAMPLING)
         self._shading: dict[str, PartShading] = {}
         self.batches: list[GpuBatch] = []

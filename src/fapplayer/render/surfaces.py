@@ -1,11 +1,12 @@
 """What the renderer decides about a part's surface without GL: whether its texture has real
-transparency, and whether its back faces can be culled. Here rather than in gpu.py (which
-imports pyrender) so that the glTF exporter decides the same without a GL context."""
+transparency, whether its inside can be seen, and whether its back faces can be culled. Here
+rather than in gpu.py (which imports pyrender) so that the glTF exporter decides the same
+without a GL context."""
 from __future__ import annotations
 
 import numpy as np
 
-from ..face.model import FacePart
+from ..face.model import FaceModel, FacePart
 from ..meshgraph import components, triangle_edges
 
 
@@ -56,11 +57,40 @@ def closed_outward(part: FacePart) -> bool:
     return bool((np.bincount(piece[f[:, 0]], volume) > 0)[np.unique(piece[f[:, 0]])].all())
 
 
-def single_sided(part: FacePart, blend: bool) -> bool:
-    """Whether the part's back faces can be left undrawn (culled)."""
+def single_sided(part: FacePart, blend: bool, inside_seen: bool = False) -> bool:
+    """Whether the part's back faces can be left undrawn (culled); never when `inside_seen`."""
     # Back faces of an opaque surface wound outwards are never seen from outside; not drawing them
     # saves a third of the rasteriser's time. Anything else (inconsistent winding, thin or
     # inward-facing parts, blended hair and lashes) is drawn from both sides: a part wound inwards
     # may be a cavity seen from inside or a head with its winding reversed, and only the second
     # would vanish if culled.
-    return not blend and (outward_share(part) > OUTWARD_SHARE or closed_outward(part))
+    return not blend and not inside_seen and (outward_share(part) > OUTWARD_SHARE or closed_outward(part))
+
+
+def mouth_unlined(face: FaceModel) -> bool:
+    """Whether nothing lines the face's mouth (a face with lip feature points): no part with a
+    "mouth_cavity" region is stitched
+    to the skin (shares a vertex position with another skin part, as ICT's mouth socket does at
+    the lips). Then an open mouth shows the inside of the skin, whose back faces must be drawn,
+    or the background shows through the head (the Song head, whose throat hangs behind an open
+    mouth: at three-quarter with the jaw open, in profile between parted lips)."""
+    def rows(part) -> np.ndarray:  # each vertex's position as one comparable item
+        v = np.ascontiguousarray(part.vertices, dtype=np.float64)
+        return v.view(np.dtype((np.void, 24))).ravel()
+
+    if not any(p in face.feature_points for p in ("2.2", "2.3", "8.1", "8.2")):
+        return False  # no mouth
+    skin = [p for p in face.parts.values() if p.role == "skin"]
+    for cavity in (p for p in face.parts.values() if "mouth_cavity" in p.regions):
+        lining = rows(cavity)
+        if any(q is not cavity and np.isin(rows(q), lining).any() for q in skin):
+            return False
+    return True
+
+
+def seen_inside(face: FaceModel) -> frozenset[str]:
+    """The parts whose inside can be seen, so that both their sides are drawn: the skin of a face
+    whose mouth nothing lines (`mouth_unlined`)."""
+    if not mouth_unlined(face):
+        return frozenset()
+    return frozenset(name for name, part in face.parts.items() if part.role == "skin")
