@@ -36,3 +36,21 @@ def test_an_unreadable_input_is_one_error_naming_what_it_should_be(tmp_path):
         assert folder.value.path == str(tmp_path)
         with pytest.raises(error, match="no such file"):
             read(tmp_path / "missing")
+
+
+def test_reading_an_input_allocates_its_size_not_its_cap(tmp_path):
+    """read_input is bounded by its cap, but a small file costs its own size (a read of the cap at
+    once allocated a GiB for every input, and under `ulimit -v` every command failed)."""
+    import tracemalloc
+
+    from fapplayer.errors import FapplayerError, read_input
+
+    path = tmp_path / "small.fap"
+    path.write_bytes(b"2.1 demo 25 3\n" * 100)
+    tracemalloc.start()
+    try:
+        data = read_input(path, FapplayerError, "a FAP stream")
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert data == path.read_bytes() and peak < 1 << 20

@@ -114,9 +114,18 @@ def read_input(path: str | PathLike, error: type[FapplayerError], kind: str, lim
     except OSError as exc:
         raise error(f"cannot read the file: {exc.strerror or exc}", path) from None
     try:
-        _refuse_unusual(os.fstat(fd), path, error, kind, limit)
-        with os.fdopen(fd, "rb", closefd=False) as fh:
-            data = fh.read(limit + 1)  # a file that grows while read is still bounded
+        st = os.fstat(fd)
+        _refuse_unusual(st, path, error, kind, limit)
+        # Read what fstat says and one byte more, then on in pieces if it grew meanwhile (still
+        # bounded): a read of `limit` bytes at once would allocate them all first, a GiB each input.
+        asked = min(st.st_size + 1, limit + 1)
+        pieces = [os.read(fd, asked)]
+        total = len(pieces[0])
+        while len(pieces[-1]) == asked and total <= limit:  # a full piece: there may be more
+            asked = min(1 << 20, limit + 1 - total)
+            pieces.append(os.read(fd, asked))
+            total += len(pieces[-1])
+        data = b"".join(pieces)
         if len(data) > limit:
             raise error(f"too large for {kind}: over {_size_text(limit)}", path)
         return data
