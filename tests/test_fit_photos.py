@@ -313,4 +313,6 @@ def test_a_photo_is_read_upright_as_its_exif_orientation_says(tmp_path):
     assert photo.size == (20, 40)
     r, g, b = photo.getpixel((16, 3))  # stored top left, shown top right
     assert r > 200 and g < 100 and b < 100
-    assert photo.info["exif"]  # kept for the camera's focal length
+    kept = Image.Exif()
+    kept.load(photo.info["exif"])  # kept for the camera's focal length, less the turn now done
+    assert kept.get(0x0112, 1) == 1 and kept.get(0x920A) == pytest.approx(4.2)

@@ -169,11 +169,9 @@ def read_photo(path: str | Path) -> Image.Image:
     from ..images import open_image
 
     image = open_image(Path(path), "photo", FaceFormatError)  # bounded before decoding
-    exif = image.info.get("exif", b"")
     # A phone stores an upright photo sideways with an orientation tag: the face is found upright.
-    rgb = ImageOps.exif_transpose(image).convert("RGB")
-    rgb.info["exif"] = exif  # the camera's focal length (cameras.photo_camera; a turn keeps the diagonal)
-    return rgb
+    # The EXIF stays, less that tag (the focal length is cameras.photo_camera's; a turn keeps the diagonal).
+    return ImageOps.exif_transpose(image).convert("RGB")
 
 
 def read_points(path: str | Path) -> PhotoPoints:
