@@ -31,6 +31,19 @@ def test_export_writes_the_glb_and_its_audio(tmp_path, capsys):
     assert (tmp_path / "anim.wav").read_bytes() == shared_path("streams", "xface_sample.wav").read_bytes()
 
 
+def test_export_with_the_audio_already_beside_it_written_as_dot_slash(tmp_path, capsys, monkeypatch):
+    import shutil
+
+    from fapplayer.export.gltf import read_glb
+
+    shutil.copyfile(shared_path("streams", "xface_sample.wav"), tmp_path / "a.wav")
+    monkeypatch.chdir(tmp_path)  # `--audio ./a.wav` is the file beside out.glb, not a copy to write over it
+    assert main(["export", str(shared_path("streams", "xface_test.fap")), "-o", "out.glb", "--audio", "./a.wav",
+                 "--quiet"]) == 0, capsys.readouterr().err
+    assert read_glb((tmp_path / "out.glb").read_bytes()).json["extras"]["fapplayer"]["audio"]["uri"] == "a.wav"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.wav", "out.glb"]
+
+
 def test_export_face_only(tmp_path, capsys):
     from fapplayer.export.gltf import read_glb
 

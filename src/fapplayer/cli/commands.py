@@ -398,7 +398,7 @@ def visemes(args: argparse.Namespace) -> int:
 def export(args: argparse.Namespace) -> int:
     """fapplayer export STREAM -o OUT.glb | export --face-only -o OUT.glb."""
     from ..export import export_animation, export_face
-    from ..export.animation import audio_beside
+    from ..export.animation import audio_copy
     from ..files import check_outputs
 
     if args.face_only == (args.stream is not None):
@@ -407,8 +407,7 @@ def export(args: argparse.Namespace) -> int:
         raise FapplayerError("--audio and --blender need a STREAM (--face-only writes no animation)")
     if os.path.splitext(args.output)[1].lower() != ".glb":
         raise FapplayerError(f"bad output {args.output!r}: expected a .glb file (binary glTF 2.0)")
-    copy = audio_beside(args.output, args.audio) if args.audio else None
-    check_outputs({"-o": args.output, "the audio copy": copy if copy is not None and str(copy) != args.audio else None},
+    check_outputs({"-o": args.output, "the audio copy": audio_copy(args.output, args.audio) if args.audio else None},
                   {"STREAM": args.stream, "--audio": args.audio, **face_inputs(args.face, args.fdp)})
     face = face_from_args(args.face, args.fdp)
     if args.face_only:

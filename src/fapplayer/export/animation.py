@@ -51,6 +51,12 @@ def audio_beside(output: str | os.PathLike, audio: str | os.PathLike) -> Path:
     return out.with_suffix(src.suffix.lower() or ".wav")
 
 
+def audio_copy(output: str | os.PathLike, audio: str | os.PathLike) -> Path | None:
+    """The copy of `audio` that an export to `output` writes beside it, or None when the audio is already there."""
+    place = audio_beside(output, audio)
+    return None if place == Path(audio) else place
+
+
 def rig_for(face: FaceModel | None = None, animator: Animator | None = None) -> LinearRig:
     """The LinearRig of `animator`, or of a new Animator of `face` (default: the built-in head)."""
     from ..animate import Animator
@@ -160,10 +166,9 @@ def export_animation(stream: FapStream | str | os.PathLike, output: str | os.Pat
 
     source = stream if isinstance(stream, (str, os.PathLike)) else getattr(stream, "source", None)
     out = Path(output)
-    copy = audio_beside(out, audio) if audio is not None else None
-    wrote_copy = copy is not None and Path(copy) != Path(audio)
-    check_outputs({"-o": out, **({"the audio copy": copy} if wrote_copy else {})},
-                  {"STREAM": source, "--audio": audio})
+    placed = audio_beside(out, audio) if audio is not None else None  # where the file's sound is
+    copy = audio_copy(out, audio) if audio is not None else None
+    check_outputs({"-o": out, "the audio copy": copy}, {"STREAM": source, "--audio": audio})
     stream = as_stream(stream)
     if stream.n_frames == 0:
         raise FapplayerError("the stream has no frames", source)
@@ -176,7 +181,7 @@ def export_animation(stream: FapStream | str | os.PathLike, output: str | os.Pat
         if abs(seconds - float(stream.duration)) > 1.0 / float(stream.fps):
             warnings.append(f"the audio lasts {seconds:.2f} s and the stream {float(stream.duration):.2f} s: "
                             "both start at 0, a player goes on with what is longer")
-        audio_extras = {"uri": Path(copy).name, "offset": 0.0, "duration": float(seconds)}
+        audio_extras = {"uri": placed.name, "offset": 0.0, "duration": float(seconds)}
     rig = rig or rig_for(face, animator)
     rig.animator.clear_warnings()  # this stream's warnings only
     fits = fit_stream(rig, stream)
@@ -184,7 +189,7 @@ def export_animation(stream: FapStream | str | os.PathLike, output: str | os.Pat
     face_warnings = list(rig.animator.face.warnings)
     warnings = list(stream.warnings) + face_warnings + rig.warnings + [
         w for w in rig.animator.warnings if w not in face_warnings] + warnings
-    if wrote_copy:
+    if copy is not None:
         with one_commit(), atomic_path(copy) as tmp_audio, atomic_path(out) as tmp:  # the file and its sound, or neither
             shutil.copyfile(audio, tmp_audio)
             tmp.write_bytes(data)
@@ -192,7 +197,7 @@ def export_animation(stream: FapStream | str | os.PathLike, output: str | os.Pat
         with atomic_path(out) as tmp:
             tmp.write_bytes(data)
     targets = _targets(data)
-    return ExportResult(out, len(data), len(fits), len(targets), Path(copy) if copy else None, warnings,
+    return ExportResult(out, len(data), len(fits), len(targets), placed, warnings,
                         sum(t["kind"] == "residual" for t in targets))
 
 
@@ -218,5 +223,5 @@ def _targets(data: bytes) -> list[dict]:
     return doc.get("extras", {}).get("fapplayer", {}).get("targets", [])
 
 
-__all__ = ["ExportResult", "OutputError", "StreamFit", "audio_beside", "export_animation", "export_face", "fit_stream",
+__all__ = ["ExportResult", "OutputError", "StreamFit", "audio_beside", "audio_copy", "export_animation", "export_face", "fit_stream",
            "glb_bytes", "rig_for"]
