@@ -148,16 +148,37 @@ def test_without_locks_the_name_and_the_age_decide(tmp_path, monkeypatch):
 
 
 def test_claims_are_ordered_by_the_time_their_names_carry(tmp_path):
-    """An older run that keeps writing (its file's times move on) still comes first."""
+    """Which of two live writers came first is what their names say, not their files' times
+    (which every write moves on): a writer whose file is older but whose name says it claimed
+    later does not hold off this claim."""
     from fapplayer import partials
 
-    first = partials.claim_partial(tmp_path / "a.mp4")
-    time.sleep(0.01)
-    second = partials.claim_partial(tmp_path / "a.mp4")
+    later = FOREIGN_WRITER.replace("tmp = partials.claim_partial(", "import time\n"
+                                   "now = time.time_ns\n"
+                                   "time.time_ns = lambda: now() + 3600 * 10 ** 9  # its name: claimed in an hour\n"
+                                   "tmp = partials.claim_partial(", 1)
+    writer = subprocess.Popen([sys.executable, "-c", later, str(tmp_path / "out.mp4"), str(_dead_pid())],
+                              env=source_env(), stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
     try:
-        first.write_bytes(b"written after the second claim")
-        a, b = partials.parse_partial(first.name), partials.parse_partial(second.name)
-        assert a.claimed < b.claimed <= time.time() * 1000 and abs(b.claimed - time.time() * 1000) < 60_000
+        foreign = Path(writer.stdout.readline().strip())
+        assert partials.parse_partial(foreign.name).claimed > time.time() * 1000 + 3000_000
+        time.sleep(0.05)  # its file is older than this claim's
+        partials.drop_partial(partials.claim_partial(tmp_path / "out.mp4", exclusive=True))
     finally:
-        partials.drop_partial(first)
-        partials.drop_partial(second)
+        writer.stdin.close()
+        writer.wait()
+
+
+def test_a_dropped_claim_takes_the_folders_it_made_with_it(tmp_path):
+    """Whoever gives up on a partial (say's speech beside a video refused later), the folders its
+    claim made go too, where nothing else was put in them."""
+    from fapplayer import partials
+
+    tmp = partials.claim_partial(tmp_path / "new" / "deeper" / "out.wav")
+    assert tmp.parent == tmp_path / "new" / "deeper"
+    partials.drop_partial(tmp)
+    assert list(tmp_path.iterdir()) == []
+    kept = partials.claim_partial(tmp_path / "new" / "out.wav")
+    (tmp_path / "new" / "mine.txt").write_text("the user's")
+    partials.drop_partial(kept)
+    assert sorted(p.name for p in (tmp_path / "new").iterdir()) == ["mine.txt"]

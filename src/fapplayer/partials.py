@@ -33,6 +33,7 @@ _PARTIAL = re.compile(r"\.(?P<stem>.*)\.partial-(?P<space>[0-9a-f]{8})-(?P<pid>[
 STALE_SECONDS = 24 * 3600.0
 _space: list[str] = []
 _live: dict[str, int] = {}  # this process's partials being written -> the descriptor holding their lock
+_claim_made: dict[str, list[Path]] = {}  # a partial -> the folders its claim made (gone again when it is dropped)
 _made_here: list[Path] = []  # folders this process made for its outputs (a hard stop removes the empty ones)
 
 
@@ -254,11 +255,11 @@ def claim_partial(path: str | os.PathLike, *, folder: bool = False, exclusive: b
     except OSError:
         pass  # a file system without locks: the name and the age still tell (_writer_alive)
     _live[str(tmp)] = fd
+    _claim_made[str(tmp)] = made
     if exclusive:
         other = _older_writer(p, tmp)
         if other is not None:
             drop_partial(tmp)
-            remove_made(made)
             raise OutputError(f"another run is writing this file now (its partial {other}): wait for it, or "
                               "choose another output", p)
     return tmp
@@ -293,10 +294,12 @@ def _older_writer(path: Path, mine: Path) -> str | None:
     return None
 
 
-def _release(tmp: Path) -> None:
+def _release(tmp: Path) -> list[Path]:
+    """Close the partial's lock; the folders its claim made."""
     fd = _live.pop(str(tmp), None)
     if fd is not None:
         os.close(fd)
+    return _claim_made.pop(str(tmp), [])
 
 
 def commit_partial(tmp: str | os.PathLike, path: str | os.PathLike, *, after_stop: bool = False) -> Path:
@@ -310,11 +313,12 @@ def commit_partial(tmp: str | os.PathLike, path: str | os.PathLike, *, after_sto
 
 
 def drop_partial(tmp: str | os.PathLike) -> None:
-    """Remove a claimed partial (file or folder) and release it."""
+    """Remove a claimed partial (file or folder) and release it, and the folders its claim made
+    where they are left empty (whichever caller gives up on it, nothing it made stays)."""
     tmp = Path(tmp)
     if os.path.lexists(tmp):
         _remove(str(tmp))
-    _release(tmp)
+    remove_made(_release(tmp))
 
 
 def own_partials() -> list[Path]:
