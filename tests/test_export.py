@@ -104,7 +104,7 @@ def test_frames_that_miss_alike_share_their_residual_target(rig, face_and_animat
     assert worst <= fits.bound + 1e-5, where
 
 
-def test_a_10_s_real_stream_makes_at_most_6_mb(rig):
+def test_a_10_s_real_stream_makes_at_most_6_mb(rig, face_and_animator):
     # The size goal, held here because the bound is held by the stream's residual
     # targets: a rig that the basis follows less well makes a bigger file, never a worse one.
     from fapplayer import read_fap
@@ -114,8 +114,10 @@ def test_a_10_s_real_stream_makes_at_most_6_mb(rig):
                                    fps=25.0, name="ten seconds")
     assert stream.duration >= 10.0
     fits = fit_stream(rig, stream)
-    assert fits.after.max() <= fits.bound
-    assert len(glb_bytes(rig, stream, fits)) <= 6_000_000
+    data = glb_bytes(rig, stream, fits)
+    assert len(data) <= 6_000_000
+    worst, where = worst_miss(read_glb(data), face_and_animator[1], stream)  # the file, played, holds the bound
+    assert worst <= fits.bound + 1e-5, f"{10 * worst:.2f} mm off at {where}"
 
 
 def test_blender_file_keeps_weights_in_0_1_and_plays_the_same(rig, face_and_animator):
