@@ -301,18 +301,18 @@ def test_a_photo_is_read_upright_as_its_exif_orientation_says(tmp_path):
     """A phone stores an upright photo sideways with an orientation tag (6: turn 90 degrees clockwise)."""
     from PIL import Image
 
+    from fapplayer.fit.cameras import FILM_DIAGONAL_MM, photo_camera
     from fapplayer.fit.personalise import read_photo
 
     stored = Image.new("RGB", (40, 20), (200, 150, 120))
     stored.paste((255, 0, 0), (0, 0, 8, 8))  # the top left corner as stored
     exif = Image.Exif()
     exif[0x0112] = 6
-    exif[0x920A] = 4.2  # a focal length, kept for the camera
+    exif.get_ifd(0x8769)[0xA405] = 28  # FocalLengthIn35mmFilm, in the Exif IFD, where photo_camera reads it
     stored.save(tmp_path / "phone.jpg", exif=exif, quality=95)
     photo = read_photo(tmp_path / "phone.jpg")
     assert photo.size == (20, 40)
     r, g, b = photo.getpixel((16, 3))  # stored top left, shown top right
     assert r > 200 and g < 100 and b < 100
-    kept = Image.Exif()
-    kept.load(photo.info["exif"])  # kept for the camera's focal length, less the turn now done
-    assert kept.get(0x0112, 1) == 1 and kept.get(0x920A) == pytest.approx(4.2)
+    assert photo.getexif().get(0x0112, 1) == 1  # upright now: no tag left to turn it again
+    assert photo_camera(photo).focal == pytest.approx(28 / FILM_DIAGONAL_MM * np.hypot(20, 40))  # the lens kept

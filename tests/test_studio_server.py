@@ -261,3 +261,20 @@ def test_ctrl_c_during_a_save_leaves_whole_files_only(tmp_path):
         # (its body may not get out: the process ends once the save has unwound)
         assert answer.startswith("HTTP/1.1 503 "), answer
         assert not [n for n in names if n.startswith("me.")], names
+
+
+def test_personal_save_writes_the_head_and_its_points_and_refuses_an_fdp_named_like_them(tmp_path):
+    from fapplayer.errors import OutputError
+    from fapplayer.fit.personalise import find_points, given_points, personalise
+
+    face = synthetic_head()
+    real = {k: person(fp.position) for k, fp in face.feature_points.items()}
+    front = {k: front_px(p) for k, p in real.items()}
+    photos = find_points(Image.new("RGB", (640, 480), (200, 180, 160)), front_given=given_points(front))
+    result = personalise(photos, face=face, dffd=False, texture=False)
+    with pytest.raises(OutputError, match="me.front.json"):
+        result.save(tmp_path / "me.glb", tmp_path / "me.front.json")  # the FDP would vanish under the points
+    assert list(tmp_path.iterdir()) == []
+    written = result.save(tmp_path / "me.glb")
+    assert sorted(p.name for p in written) == ["me.fdp.json", "me.front.json", "me.glb"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["me.fdp.json", "me.front.json", "me.glb"]

@@ -122,14 +122,17 @@ class Personal:
         """Write the head (.glb, .gltf or .obj) and its JSON FDP, and, with `points`, the photos'
         points beside it as STEM.front.json and STEM.side.json; returns the paths written."""
         from ..face.io import write_face
-        from ..files import one_commit, write_text
+        from ..face.io.export import face_files
+        from ..files import check_outputs, one_commit, write_text
 
+        views = points_files(mesh_path, self.photos.side is not None) if points else {}
+        # One set checked at once: an FDP named like a points file would be lost under it.
+        check_outputs({**face_files(mesh_path, fdp_path), **{f"the {v} photo's points": p for v, p in views.items()}})
         with one_commit():  # the head and the points it was fitted to: all new, or none
             written = list(write_face(self.face, mesh_path, fdp_path))
-            if points:
-                for view, path in points_files(mesh_path, self.photos.side is not None).items():
-                    write_text(path, json.dumps(self.points_json(view), indent=1) + "\n")
-                    written.append(path)
+            for view, path in views.items():
+                write_text(path, json.dumps(self.points_json(view), indent=1) + "\n")
+                written.append(path)
         return written
 
 
