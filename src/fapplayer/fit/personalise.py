@@ -38,7 +38,7 @@ class Photos:
     side: PhotoPoints | None = None
     front_camera: Camera | None = None
     side_camera: Camera | None = None
-    front_silhouette: np.ndarray | None = None  # (h, w) bool: the head against the background
+    front_silhouette: np.ndarray | None = None  # (h, w) bool: the head against the background (None: not looked for)
     side_silhouette: np.ndarray | None = None
     warnings: list[str] = field(default_factory=list)
 
@@ -50,6 +50,13 @@ class Photos:
         if self.front.mesh is None:
             return None
         return face_pixels(self.front_image, self.front.mesh)
+
+
+def front_outline(photos: Photos) -> np.ndarray:
+    """The front photo's silhouette: the one `photos` holds, else found (profile.silhouette)."""
+    from .profile import silhouette
+
+    return photos.front_silhouette if photos.front_silhouette is not None else silhouette(photos.front_image)
 
 
 def given_points(points: dict, mesh: np.ndarray | None = None, facing: float | None = None) -> PhotoPoints:
@@ -75,7 +82,7 @@ def find_points(front_image: Image.Image, side_image: Image.Image | None = None,
         warnings += front.warnings
     else:
         front = front_given
-    side = None
+    side, side_mask = None, None if side_image is None else silhouette(side_image)
     if side_image is not None:
         if side_given is None:
             from .landmarks import LandmarkerMissing, refuse_front_face
@@ -85,13 +92,13 @@ def find_points(front_image: Image.Image, side_image: Image.Image | None = None,
                 refuse_front_face(side_image, side_path)
             except LandmarkerMissing:
                 pass  # the profile's own points need no model; only this check does
-            side, _ = side_points(side_image, side_path)
+            side, _ = side_points(side_image, side_path, mask=side_mask)
             warnings += side.warnings
         else:
             side = side_given
+    # The front photo's silhouette is looked for only by --head-outline (personalise, head_outline).
     return Photos(front_image, front, side_image, side, photo_camera(front_image, focal),
-                  None if side_image is None else photo_camera(side_image, focal),
-                  silhouette(front_image), None if side_image is None else silhouette(side_image), warnings)
+                  None if side_image is None else photo_camera(side_image, focal), None, side_mask, warnings)
 
 
 @dataclass
@@ -208,7 +215,7 @@ def personalise(photos: Photos, *, face: FaceModel | None = None, modes: np.ndar
     result = fit_photos(face, photos.front, photos.side, modes=modes, name=name,
                         front_camera=photos.front_camera, side_camera=photos.side_camera,
                         side_silhouette=photos.side_silhouette,
-                        front_silhouette=photos.front_silhouette if head_outline else None,
+                        front_silhouette=front_outline(photos) if head_outline else None,
                         head_outline=head_outline, dffd=dffd)
     textured = result.face
     if texture:

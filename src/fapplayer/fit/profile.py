@@ -73,11 +73,13 @@ def _profile_axes(points, facing):
     return origin, np.array([facing, 0.0]), unit
 
 
-def side_points(image, path=None, *, calibrated: bool = True) -> tuple[PhotoPoints, float]:
-    """(points on the profile, facing: +1 when the face looks towards +u on the photo, else -1)."""
+def side_points(image, path=None, *, calibrated: bool = True, mask: np.ndarray | None = None
+                ) -> tuple[PhotoPoints, float]:
+    """(points on the profile, facing: +1 when the face looks towards +u on the photo, else -1);
+    `mask`: the photo's silhouette when it is known already (it takes seconds on a phone's photo)."""
     from scipy.ndimage import gaussian_filter1d
 
-    mask = silhouette(image)
+    mask = silhouette(image) if mask is None else mask
     rows = np.flatnonzero(mask.any(axis=1))
     if len(rows) < 20:
         raise FaceFormatError("expected a head in profile against a plain background, found no silhouette", path)

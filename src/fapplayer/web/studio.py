@@ -158,6 +158,12 @@ class Studio:
         from .preview import topology
 
         self.face = face
+        if head_outline:  # found once for every refit (seconds on a phone's photo)
+            from dataclasses import replace
+
+            from ..fit.personalise import front_outline
+
+            photos = replace(photos, front_silhouette=front_outline(photos))
         self.found = photos  # fit.personalise.Photos: the pictures, their points, cameras and silhouettes
         self.photos = {"front": Photo("front", Path(paths["front"]), photos.front_image, photos.front,
                                       photos.face_mask())}
