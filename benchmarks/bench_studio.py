@@ -43,23 +43,25 @@ def session(folder: Path, identity: bool):
     from PIL import Image
 
     from fapplayer.fit import ict_identity_modes_100
-    from fapplayer.fit.landmarks import PhotoPoints, mesh_table
+    from fapplayer.fit.landmarks import mesh_table
+    from fapplayer.fit.personalise import find_points, given_points
     from fapplayer.heads import default_face
     from fapplayer.render import Renderer
     from fapplayer.render.camera import project
-    from fapplayer.web.studio import Outputs, Photo, Studio, StudioServer
+    from fapplayer.web.studio import Outputs, Studio, StudioServer
 
     face = default_face()
-    photos = []
+    images, given = {}, {}
     for view, shown in (("front", "front"), ("side", "profile")):
         with Renderer(face, (512, 512), view=shown) as renderer:
-            image = Image.fromarray(np.asarray(renderer.render())).convert("RGB")
+            images[view] = Image.fromarray(np.asarray(renderer.render())).convert("RGB")
             pose = renderer.camera_pose
         ids = [row.fp for row in mesh_table()] if view == "front" else list(PROFILE)
         pixels = project(np.array([face.feature_point(k) for k in ids]), pose, (512, 512))
-        points = dict(zip(ids, pixels))
-        photos.append(Photo(view, folder / f"{view}.png", image, PhotoPoints(points, {k: "given" for k in points})))
-    studio = Studio(face, *photos, Outputs.beside(folder / "me.glb", None, ["front", "side"]),
+        given[view] = given_points(dict(zip(ids, pixels)))
+    photos = find_points(images["front"], images["side"], front_given=given["front"], side_given=given["side"])
+    studio = Studio(face, photos, {"front": folder / "front.png", "side": folder / "side.png"},
+                    Outputs.beside(folder / "me.glb", None, ["front", "side"]),
                     modes=ict_identity_modes_100() if identity else None)
     return studio, StudioServer(studio)
 
