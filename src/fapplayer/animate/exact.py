@@ -61,10 +61,11 @@ class ExactAxes:
                     a = _axis(f.direction)
                     if a in jaw_axis and f.number != jaw_axis[a]:
                         jaw_faps[c, a, jaw_axis[a] - 1] = True
-        self.axis_faps = axis_faps.reshape(n * 3, N_FAPS)
+        self._n_axes = n * 3
+        self._own_rows, self._own_faps = np.nonzero(axis_faps.reshape(n * 3, N_FAPS))
         # A point the jaw carries whose own FAP on an axis is not sent still goes exactly as far as
         # the chin on it (the jaw's lever gives it no more), with anatomy's share on top.
-        self.jaw_faps = jaw_faps.reshape(n * 3, N_FAPS)
+        self._jaw_rows, self._jaw_faps = np.nonzero(jaw_faps.reshape(n * 3, N_FAPS))
         self.carried = carried
         # The jaw's share at each control that has a vertex (0 for free controls and without a hinge).
         self.share = np.zeros(n)
@@ -79,16 +80,14 @@ class ExactAxes:
         self._final = np.zeros((n, 3))
         self._target = np.zeros((n, 3))
 
-    def sent_axes(self, sent: np.ndarray) -> np.ndarray:
-        """(controls, 3) bool: the axes the sent FAPs define this frame (a point's own FAPs, and on a
-        point the jaw carries the jaw's FAPs too)."""
-        own, jaw = self._sent(sent)
-        return own | jaw
-
     def _sent(self, sent: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        s = sent.astype(float)
-        own = (self.axis_faps @ s > 0).reshape(-1, 3)
-        return own, (self.jaw_faps @ s > 0).reshape(-1, 3) & ~own
+        # The few (axis, FAP) pairs as index arrays: a bool matrix product cast both to float a frame.
+        own = np.zeros(self._n_axes, bool)
+        own[self._own_rows[sent[self._own_faps]]] = True
+        jaw = np.zeros(self._n_axes, bool)
+        jaw[self._jaw_rows[sent[self._jaw_faps]]] = True
+        own = own.reshape(-1, 3)
+        return own, jaw.reshape(-1, 3) & ~own
 
     def chin_motion(self, jaw: JawMotion, v: np.ndarray) -> np.ndarray:
         """(3,) the chin's (2.1's) displacement this frame: where the jaw's turn takes it, and

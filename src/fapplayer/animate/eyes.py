@@ -19,6 +19,7 @@ from ..mpeg4 import FAPS
 from .fap_numbers import EYE_FAPS
 
 EYE_ROLES = {"l": "left_eye", "r": "right_eye"}
+_UNTURNED = np.eye(3)  # an eye neither yawed nor pitched (read, never written)
 
 
 def eyeballs(face: FaceModel) -> dict[str, tuple[np.ndarray, float]]:
@@ -109,8 +110,11 @@ class Eyeballs:
         transforms, centres = {}, {}
         for side, (centre, _) in self.eyes.items():
             f = EYE_FAPS[side]
-            r = rotation(FAPS[f.yaw - 1].direction, v[f.yaw - 1] * self._au) @ rotation(
-                FAPS[f.pitch - 1].direction, v[f.pitch - 1] * self._au)
+            if v[f.yaw - 1] or v[f.pitch - 1]:  # most frames turn no eye: no rotation to build
+                r = rotation(FAPS[f.yaw - 1].direction, v[f.yaw - 1] * self._au) @ rotation(
+                    FAPS[f.pitch - 1].direction, v[f.pitch - 1] * self._au)
+            else:
+                r = _UNTURNED
             c = centre + self._thrust_units[side] * v[f.thrust - 1]
             transforms[side] = (r, c)
             centres[side] = c
