@@ -25,9 +25,10 @@ def weld_ids(points: np.ndarray) -> np.ndarray:
     return weld.reshape(-1)
 
 
-def welded_graph(points: np.ndarray, edges: np.ndarray):
+def welded_graph(points: np.ndarray, edges: np.ndarray, *, lengths: bool = False):
     """(graph, weld): the symmetric sparse graph (CSR) of `edges` over weld ids, each edge weighted
-    1 / its length, an edge met more than once summing its weights; weld[i] is vertex i's id.
+    1 / its length, an edge met more than once summing its weights (a harmonic fill's weights), or
+    with `lengths` by its length once (distances along the mesh); weld[i] is vertex i's id.
     Edges of zero length and edges between copies of one position are left out."""
     from scipy.sparse import coo_matrix
 
@@ -42,6 +43,11 @@ def welded_graph(points: np.ndarray, edges: np.ndarray):
     g = coo_matrix((np.concatenate([w, w]), (np.concatenate([a, b]), np.concatenate([b, a]))), shape=(n, n)).tocsr()
     g.data[:] = np.maximum(g.data, 0.0)
     g.sum_duplicates()
+    if lengths:
+        position = np.zeros((n, 3))
+        position[weld] = points
+        rows = np.repeat(np.arange(n), np.diff(g.indptr))
+        g.data = np.linalg.norm(position[rows] - position[g.indices], axis=1)
     return g, weld
 
 

@@ -132,11 +132,12 @@ def jaw_hinge(face: FaceModel) -> tuple[JawHinge | None, str | None]:
     return JawHinge(0.5 * (left + right), np.array([1.0, 0.0, 0.0]), np.asarray(fp["2.1"], float)), None
 
 
-def skin_graph(face: FaceModel, parts: list[str], slices: dict[str, slice], rest: np.ndarray):
+def skin_graph(face: FaceModel, parts: list[str], slices: dict[str, slice], rest: np.ndarray, *,
+               lengths: bool = False):
     """(graph, weld): meshgraph.welded_graph of the deformed parts, concatenated in `rest`'s order
-    (sockets stitched to the skin are one surface)."""
+    (sockets stitched to the skin are one surface); `lengths`: weighted by length, for distances."""
     edges = [triangle_edges(face.parts[n].faces + slices[n].start) for n in parts]
-    return welded_graph(rest, np.concatenate(edges) if edges else np.zeros((0, 2), int))
+    return welded_graph(rest, np.concatenate(edges) if edges else np.zeros((0, 2), int), lengths=lengths)
 
 
 def harmonic(graph, fixed: np.ndarray, values: np.ndarray) -> np.ndarray:

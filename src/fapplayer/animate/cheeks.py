@@ -20,7 +20,8 @@ import numpy as np
 
 from ..face import FaceModel
 from ..geometry import smoothstep
-from ..meshgraph import geodesic, triangle_edges, weld_ids
+from ..meshgraph import geodesic
+from .anatomy import skin_graph
 from .openaxes import OpenAxes
 from .rig import Rig
 
@@ -48,24 +49,6 @@ class Dome:
     control_shift: np.ndarray  # (len(controls), 3)
 
 
-def _length_graph(face: FaceModel, rig: Rig):
-    """(graph, weld): the deformed parts' edges over welded positions, each weighted by its
-    length (once), for distances along the skin; weld[i] is vertex i's node."""
-    from scipy.sparse import coo_matrix
-
-    weld = weld_ids(rig.rest)
-    e = np.concatenate([triangle_edges(face.parts[n].faces + rig.slices[n].start) for n in rig.parts])
-    a, b = weld[e[:, 0]], weld[e[:, 1]]
-    pairs = np.unique(np.sort(np.stack([a, b], axis=1)[a != b], axis=1), axis=0)
-    m = int(weld.max()) + 1
-    position = np.zeros((m, 3))
-    position[weld] = rig.rest
-    w = np.linalg.norm(position[pairs[:, 0]] - position[pairs[:, 1]], axis=1) + 1e-12
-    g = coo_matrix((np.concatenate([w, w]), (np.concatenate([pairs[:, 0], pairs[:, 1]]),
-                                             np.concatenate([pairs[:, 1], pairs[:, 0]]))), shape=(m, m))
-    return g.tocsr(), weld
-
-
 class Cheeks:
     """The puffed cheeks' domes of one face, set up once."""
 
@@ -76,7 +59,7 @@ class Cheeks:
         puffs = open_axes.puffs
         if not puffs or not len(rig.rest):
             return
-        graph, weld = _length_graph(face, rig)
+        graph, weld = skin_graph(face, rig.parts, rig.slices, rig.rest, lengths=True)
         normals = np.concatenate([face.parts[n].vertex_normals() for n in rig.parts])
         still = np.zeros(len(rig.rest), bool)
         for r in STILL:
