@@ -54,6 +54,7 @@ Rules (each falls back to the plain DFFD with one warning where a face lacks wha
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -88,16 +89,20 @@ class JawHinge:
     axis: np.ndarray
     chin: np.ndarray  # 2.1, whose drop fixes the angle
 
-    def opening_angle(self, drop: float) -> float:
-        """The angle that lowers the chin by `drop` (>= 0; the widest opening if beyond reach)."""
+    @cached_property
+    def _chin_circle(self) -> tuple[float, float, float]:
+        # The chin's height as the jaw turns: y(theta) - r_y = a (cos - 1) + b sin; once per hinge.
         r = self.chin - self.pivot
         along = (r @ self.axis) * self.axis
-        a, b = (r - along)[1], np.cross(self.axis, r)[1]
-        # y(theta) - r_y = a (cos - 1) + b sin = -drop: a cos + b sin = a - drop.
-        m = float(np.hypot(a, b))
+        a, b = float((r - along)[1]), float(np.cross(self.axis, r)[1])
+        return a, float(np.hypot(a, b)), float(np.arctan2(b, a))
+
+    def opening_angle(self, drop: float) -> float:
+        """The angle that lowers the chin by `drop` (>= 0; the widest opening if beyond reach)."""
+        # a cos + b sin = a - drop, with a cos + b sin = m cos(theta - phi).
+        a, m, phi = self._chin_circle
         if m == 0.0:
             return 0.0
-        phi = float(np.arctan2(b, a))
         c = float(np.clip((a - drop) / m, -1.0, 1.0))
         return phi - np.copysign(1.0, phi) * float(np.arccos(c)) if phi != 0.0 else float(np.arccos(c))
 
