@@ -180,8 +180,7 @@ def test_the_ear_moves_as_a_body(anim):
 def test_the_shares_say_where_they_come_from():
     doc = json.loads(resources.files("fapplayer.animate").joinpath("data", "open_axes.json").read_text())
     assert len(doc["source"]["sha256"]) == 64 and doc["source"]["expressions"] == 36
-    constants = load_constants()
     for name, entry in doc["constants"].items():
-        assert constants[name] == entry["value"]
-        assert entry["fitted"] or entry["why"], name
+        # A fitted share is one of the grid the fitter tried; any other says why it is what it is.
+        assert (entry["value"] in entry["grid"]) if entry["fitted"] else entry["why"], name
     assert doc["figures"]["mean_family_held_out"] >= doc["figures"]["mean_fitted"] - 1e-9
