@@ -155,13 +155,14 @@ def _lock_file(path: Path):
 
 def _plan(item: BatchItem, status: ItemStatus, previous: dict, force: bool) -> int | None:
     """Read the item's stream: its expected output frames, or None when it fails (status set) or is complete."""
+    from ..errors import FapFormatError
+    from ..stream import parse_fap
     from ..stream.timing import frame_plan
-    from ..stream import read_fap
 
     try:
-        stream = read_fap(item.stream)
-        _, counts = frame_plan(stream, item.fps)
-        status.settings = item_settings(item, read_input(item.stream, FapplayerError, "a .fap stream"))
+        data = read_input(item.stream, FapFormatError, "a .fap stream")  # once: the hash is of the bytes planned
+        _, counts = frame_plan(parse_fap(data, source=str(item.stream)), item.fps)
+        status.settings = item_settings(item, data)
     except FapplayerError as exc:
         status.status, status.error = FAILED, exc.user_message()
         return None
