@@ -166,10 +166,10 @@ def test_a_turned_face_is_refused(tmp_path, capsys):
     from skimage import data
 
     photo = tmp_path / "camera.png"
-    Image.fromarray(data.camera()).convert("RGB").save(photo)  # a face at about 70 degrees
+    Image.fromarray(data.camera()).convert("RGB").save(photo)  # the detector finds a face turned about 48 degrees
     assert main(["fit", "--front", str(photo), "-o", str(tmp_path / "x.glb")]) == 2
     err = capsys.readouterr().err
-    assert ("turned about" in err or "found no face" in err) and err.count("\n") == 1
+    assert "turned about" in err and err.count("\n") == 1
 
 
 def test_without_the_extra_fit_says_what_to_install(tmp_path, capsys, monkeypatch):
