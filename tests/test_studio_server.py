@@ -10,6 +10,8 @@ import os
 import signal
 import subprocess
 import sys
+from contextlib import contextmanager
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -17,7 +19,7 @@ from PIL import Image
 from test_fit import synthetic_head
 from test_web_server import request
 
-from conftest import PROJECT
+from conftest import source_env
 
 
 def person(p: np.ndarray) -> np.ndarray:
@@ -190,31 +192,37 @@ def test_interactive_refuses_an_output_that_is_an_input(tmp_path, capsys):
     assert "--interactive adjusts points on photos" in err and "not TARGETS.json" in err
 
 
-def test_interactive_serves_until_ctrl_c(tmp_path):
+@contextmanager
+def interactive_fit(tmp_path: Path):
+    """`fapplayer fit --interactive` serving a saved head and given points from `tmp_path`:
+    (the process, its page's URL, the first line it printed); killed if a test left it running."""
     from fapplayer.face.io import write_face
 
-    head = _landmark_files(tmp_path)
-    write_face(head, tmp_path / "head.glb")
+    write_face(_landmark_files(tmp_path), tmp_path / "head.glb")
     os.rename(tmp_path / "me.front.json", tmp_path / "given.json")
-    env = {**os.environ, "PYTHONPATH": str(PROJECT / "src")}
     proc = subprocess.Popen([sys.executable, "-m", "fapplayer", "fit", "--interactive", "--no-browser",
                              "--face", "head.glb", "--front", "front.png", "--front-landmarks", "given.json",
-                             "-o", "me.glb"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
-                            cwd=tmp_path)
+                             "-o", "me.glb"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=source_env(), cwd=tmp_path)
     try:
-        lines = [proc.stdout.readline(), proc.stdout.readline()]
-        url = next(word for word in lines[1].split() if word.startswith("http://"))
-        assert lines[0].startswith("front photo: ") and url.startswith("http://127.0.0.1:"), lines
-        import urllib.request
-
-        with urllib.request.urlopen(url + "session.json", timeout=60) as response:
-            assert json.load(response)["outputs"]["points"] == {"front": "me.front.json"}
-        proc.send_signal(signal.SIGINT)
-        _, err = proc.communicate(timeout=60)
+        first = proc.stdout.readline()
+        url = next(word for word in proc.stdout.readline().split() if word.startswith("http://"))
+        yield proc, url, first
     finally:
         if proc.poll() is None:
             proc.kill()
             proc.wait()
+
+
+def test_interactive_serves_until_ctrl_c(tmp_path):
+    import urllib.request
+
+    with interactive_fit(tmp_path) as (proc, url, first):
+        assert first.startswith("front photo: ") and url.startswith("http://127.0.0.1:"), (first, url)
+        with urllib.request.urlopen(url + "session.json", timeout=60) as response:
+            assert json.load(response)["outputs"]["points"] == {"front": "me.front.json"}
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
     assert proc.returncode == 0 and err.strip().endswith("stopped"), err
     assert sorted(os.listdir(tmp_path)) == ["front.png", "given.json", "head.fdp.json", "head.glb"]
 
@@ -223,19 +231,9 @@ def test_ctrl_c_during_a_save_leaves_whole_files_only(tmp_path):
     import socket
     import time
 
-    from fapplayer.face.io import load_face, write_face
+    from fapplayer.face.io import load_face
 
-    head = _landmark_files(tmp_path)
-    write_face(head, tmp_path / "head.glb")
-    os.rename(tmp_path / "me.front.json", tmp_path / "given.json")
-    env = {**os.environ, "PYTHONPATH": str(PROJECT / "src")}
-    proc = subprocess.Popen([sys.executable, "-m", "fapplayer", "fit", "--interactive", "--no-browser",
-                             "--face", "head.glb", "--front", "front.png", "--front-landmarks", "given.json",
-                             "-o", "me.glb"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
-                            cwd=tmp_path)
-    try:
-        proc.stdout.readline()
-        url = next(word for word in proc.stdout.readline().split() if word.startswith("http://"))
+    with interactive_fit(tmp_path) as (proc, url, _):
         port = int(url.rstrip("/").rsplit(":", 1)[1])
         body = json.dumps({"front": json.loads((tmp_path / "given.json").read_text())}).encode()
         sock = socket.create_connection(("127.0.0.1", port), timeout=60)
@@ -246,10 +244,6 @@ def test_ctrl_c_during_a_save_leaves_whole_files_only(tmp_path):
         _, err = proc.communicate(timeout=120)
         answer = sock.makefile("rb").read().decode(errors="replace")  # to the end: the process has ended
         sock.close()
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
     assert proc.returncode == 0 and "Traceback" not in err and err.strip().endswith("stopped"), err
     names = sorted(os.listdir(tmp_path))
     assert not [n for n in names if ".partial-" in n], names
