@@ -100,3 +100,42 @@ def smoothstep(t: np.ndarray) -> np.ndarray:
     """3t^2 - 2t^3 of t clipped to [0, 1]: 0 below 0, 1 above 1, flat at both ends."""
     t = np.clip(t, 0.0, 1.0)
     return t * t * (3.0 - 2.0 * t)
+
+
+def closest_on_triangles(p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """Barycentric weights (..., 3) of the point of each triangle (a, b, c) nearest to p (broadcast),
+    by the Voronoi regions of the triangle: its corners, then its edges, then its inside."""
+    ab, ac, ap = b - a, c - a, p - a
+    d1, d2 = np.sum(ab * ap, -1), np.sum(ac * ap, -1)
+    bp = p - b
+    d3, d4 = np.sum(ab * bp, -1), np.sum(ac * bp, -1)
+    cp = p - c
+    d5, d6 = np.sum(ab * cp, -1), np.sum(ac * cp, -1)
+    va = d3 * d6 - d5 * d4
+    vb = d5 * d2 - d1 * d6
+    vc = d1 * d4 - d3 * d2
+    shape = np.broadcast(d1, d3).shape
+    out = np.zeros(shape + (3,))
+    done = np.zeros(shape, bool)
+
+    def take(mask, u, v, w):
+        nonlocal done
+        mask = mask & ~done
+        out[mask] = np.stack([u, v, w], -1)[mask] if np.ndim(u) else np.array([u, v, w])
+        done = done | mask
+
+    tiny = 1e-300
+    take((d1 <= 0) & (d2 <= 0), 1.0, 0.0, 0.0)  # vertex regions
+    take((d3 >= 0) & (d4 <= d3), 0.0, 1.0, 0.0)
+    take((d6 >= 0) & (d5 <= d6), 0.0, 0.0, 1.0)
+    t = d1 / np.where(np.abs(d1 - d3) > tiny, d1 - d3, tiny)  # edge ab
+    take((vc <= 0) & (d1 >= 0) & (d3 <= 0), 1 - t, t, np.zeros_like(t))
+    t = d2 / np.where(np.abs(d2 - d6) > tiny, d2 - d6, tiny)  # edge ac
+    take((vb <= 0) & (d2 >= 0) & (d6 <= 0), 1 - t, np.zeros_like(t), t)
+    num, den = d4 - d3, (d4 - d3) + (d5 - d6)
+    t = num / np.where(np.abs(den) > tiny, den, tiny)  # edge bc
+    take((va <= 0) & (num >= 0) & ((d5 - d6) >= 0), np.zeros_like(t), 1 - t, t)
+    total = va + vb + vc
+    total = np.where(np.abs(total) > tiny, total, tiny)
+    take(np.ones(shape, bool), va / total, vb / total, vc / total)  # inside
+    return out

@@ -70,6 +70,7 @@ from scipy.spatial import Delaunay, QhullError
 
 from ..cores import usable_core_count
 from ..errors import DffdError, OutsideHullError
+from ..geometry import closest_on_triangles
 from .degenerate import centres, cospherical_clusters, merge_duplicates, orient
 from .delaunay import retriangulate_cells
 from .sibson_kernel import FACES, sibson_kernel
@@ -201,7 +202,9 @@ class Triangulation:
         best = np.empty_like(X)
         for lo in range(0, len(X), 256):
             chunk = X[lo:lo + 256]
-            cand = _closest_on_triangles(chunk[:, None, :], tris[None])
+            corners = tris[None]
+            bary = closest_on_triangles(chunk[:, None, :], corners[..., 0, :], corners[..., 1, :], corners[..., 2, :])
+            cand = (bary[..., :, None] * corners).sum(axis=-2)
             d2 = ((cand - chunk[:, None, :]) ** 2).sum(-1)
             best[lo:lo + 256] = cand[np.arange(len(chunk)), d2.argmin(axis=1)]
         centroid = self.points.mean(axis=0)
@@ -214,40 +217,6 @@ def kernel_threads() -> int:
     if env and env.isdigit() and int(env) > 0:
         return int(env)
     return usable_core_count()
-
-
-def _closest_on_triangles(x: np.ndarray, tri: np.ndarray) -> np.ndarray:
-    """Closest point to x on each triangle (broadcast), by the Voronoi regions of the triangle."""
-    a, b, c = tri[..., 0, :], tri[..., 1, :], tri[..., 2, :]
-    ab, ac, ap = b - a, c - a, x - a
-    d1, d2 = (ab * ap).sum(-1), (ac * ap).sum(-1)
-    bp = x - b
-    d3, d4 = (ab * bp).sum(-1), (ac * bp).sum(-1)
-    cp = x - c
-    d5, d6 = (ab * cp).sum(-1), (ac * cp).sum(-1)
-    va = d3 * d6 - d5 * d4
-    vb = d5 * d2 - d1 * d6
-    vc = d1 * d4 - d3 * d2
-    with np.errstate(divide="ignore", invalid="ignore"):
-        denom = va + vb + vc
-        v = np.where(denom != 0, vb / denom, 0.0)
-        w = np.where(denom != 0, vc / denom, 0.0)
-        out = a + ab * v[..., None] + ac * w[..., None]
-        t_ab = np.clip(np.where(d1 - d3 != 0, d1 / (d1 - d3), 0.0), 0, 1)
-        t_ac = np.clip(np.where(d2 - d6 != 0, d2 / (d2 - d6), 0.0), 0, 1)
-        e = (d4 - d3) + (d5 - d6)
-        t_bc = np.clip(np.where(e != 0, (d4 - d3) / e, 0.0), 0, 1)
-    regions = [
-        (vc <= 0) & (d1 >= 0) & (d3 <= 0), a + ab * t_ab[..., None],
-        (vb <= 0) & (d2 >= 0) & (d6 <= 0), a + ac * t_ac[..., None],
-        (va <= 0) & (d4 - d3 >= 0) & (d5 - d6 >= 0), b + (c - b) * t_bc[..., None],
-        (d1 <= 0) & (d2 <= 0), a,
-        (d3 >= 0) & (d4 <= d3), b,
-        (d6 >= 0) & (d5 <= d6), c,
-    ]
-    for cond, point in zip(regions[0::2], regions[1::2]):
-        out = np.where(cond[..., None], point, out)
-    return out
 
 
 def _as_points(a, what: str) -> np.ndarray:

@@ -11,6 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..geometry import closest_on_triangles
+
 
 @dataclass(frozen=True)
 class SurfacePoints:
@@ -50,49 +52,11 @@ def closest_points(vertices: np.ndarray, faces: np.ndarray, queries: np.ndarray,
     _, near = tree.query(q, k=min(candidates, len(f)))
     near = near.reshape(len(q), -1)
     a, b, c = (v[f[near, i]] for i in range(3))  # (n, k, 3)
-    bary = _closest_on_triangles(q[:, None, :], a, b, c)
+    bary = closest_on_triangles(q[:, None, :], a, b, c)
     points = bary[..., 0:1] * a + bary[..., 1:2] * b + bary[..., 2:3] * c
     best = np.argmin(np.sum((points - q[:, None, :]) ** 2, axis=2), axis=1)
     rows = np.arange(len(q))
     return near[rows, best], bary[rows, best], points[rows, best]
-
-
-def _closest_on_triangles(p, a, b, c):
-    """Barycentric weights of the point of each triangle (a, b, c) nearest to p (broadcast, ..., 3)."""
-    ab, ac, ap = b - a, c - a, p - a
-    d1, d2 = np.sum(ab * ap, -1), np.sum(ac * ap, -1)
-    bp = p - b
-    d3, d4 = np.sum(ab * bp, -1), np.sum(ac * bp, -1)
-    cp = p - c
-    d5, d6 = np.sum(ab * cp, -1), np.sum(ac * cp, -1)
-    va = d3 * d6 - d5 * d4
-    vb = d5 * d2 - d1 * d6
-    vc = d1 * d4 - d3 * d2
-    shape = np.broadcast(d1, d3).shape
-    out = np.zeros(shape + (3,))
-    done = np.zeros(shape, bool)
-
-    def take(mask, u, v, w):
-        nonlocal done
-        mask = mask & ~done
-        out[mask] = np.stack([u, v, w], -1)[mask] if np.ndim(u) else np.array([u, v, w])
-        done = done | mask
-
-    tiny = 1e-300
-    take((d1 <= 0) & (d2 <= 0), 1.0, 0.0, 0.0)  # vertex regions
-    take((d3 >= 0) & (d4 <= d3), 0.0, 1.0, 0.0)
-    take((d6 >= 0) & (d5 <= d6), 0.0, 0.0, 1.0)
-    t = d1 / np.where(np.abs(d1 - d3) > tiny, d1 - d3, tiny)  # edge ab
-    take((vc <= 0) & (d1 >= 0) & (d3 <= 0), 1 - t, t, np.zeros_like(t))
-    t = d2 / np.where(np.abs(d2 - d6) > tiny, d2 - d6, tiny)  # edge ac
-    take((vb <= 0) & (d2 >= 0) & (d6 <= 0), 1 - t, np.zeros_like(t), t)
-    num, den = d4 - d3, (d4 - d3) + (d5 - d6)
-    t = num / np.where(np.abs(den) > tiny, den, tiny)  # edge bc
-    take((va <= 0) & (num >= 0) & ((d5 - d6) >= 0), np.zeros_like(t), 1 - t, t)
-    total = va + vb + vc
-    total = np.where(np.abs(total) > tiny, total, tiny)
-    take(np.ones(shape, bool), va / total, vb / total, vc / total)  # inside
-    return out
 
 
 def pixel_hits(pixels: np.ndarray, corners_px: np.ndarray, corners_depth: np.ndarray
