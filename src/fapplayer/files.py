@@ -163,7 +163,9 @@ def atomic_path(path: str | os.PathLike, *, after_stop: bool = False) -> Iterato
 
     After a stop signal nothing is renamed into place (stopping.py), unless `after_stop`: a record
     of what was done, written on purpose while the run unwinds (a batch's report).
-    Inside `one_commit`, the rename waits for the block's end.
+    Inside `one_commit`, the rename waits for the block's end, which asks for a stop once for
+    all its files (so `after_stop` has no effect there: a record written while unwinding is not
+    part of a set).
     The partial is created with the usual umask mode (a temporary file from `tempfile` would stay
     private, 0600); folders made for it go again when it fails.
     """
