@@ -253,6 +253,7 @@ class Animator:
         np.copyto(own, dq)
         self.open_axes.add(v, dq, sent)
         self.exact.resolve(dq, own, v, sent, jaw, self._stops)
+        self.lips.follow_skin(dq)
         puffs = self.cheeks.excess(v, sent)
         self.rig.deformer.deform(self.cheeks.before_dffd(dq, puffs), out=buffer[: self._n_deformed])
         self.cheeks.bulge(buffer, puffs)

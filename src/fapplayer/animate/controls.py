@@ -220,25 +220,27 @@ LINED_POINTS = ("2.2", "2.3", "2.6", "2.7", "2.8", "2.9", "2.4", "2.5")
 
 
 def lining_controls(face: FaceModel, slices: dict[str, slice], rest: np.ndarray, own: dict[str, int],
-                    weld: np.ndarray) -> dict[str, tuple[int, float]]:
-    """The mouth's lining just behind each inner-lip point follows it: {"2.3~i": (i, 1.0)}.
+                    weld: np.ndarray) -> tuple[dict[str, tuple[int, float]], set[str]]:
+    """The mouth's lining just behind each inner-lip point follows it: {"2.3~i": (i, 1.0)}, and
+    which of them lie beside their point rather than behind it (a coarse cavity's rim).
 
     A lip is a body: when its edge moves (FAP 5 lowers 2.3 by 0.4 cm in the fear profile) the
     lining behind it must go along, or the edge turns over the lining and the lip rolls out,
     showing its inner side. The lining vertex is the mouth-cavity vertex (a part whose region
     "mouth_cavity" is set) nearest the point moved LINING_DEPTH MNS0 back, if it lies within that
     depth of it or of the point (a coarse cavity's rim beside a corner); points the FDP already
-    gives followers (Song's cavity) are left to them."""
+    gives followers (Song's cavity) are left to them. A rim beside its point is not the lip's
+    body: it follows the skin at its own place (Lips.follow_skin), not the point."""
     cavity = np.zeros(len(rest), bool)
     for n, sl in slices.items():
         idx = face.parts[n].regions.get("mouth_cavity")
         if idx is not None and len(idx):
             cavity[sl.start + np.asarray(idx, int)] = True
     if not cavity.any():
-        return {}
+        return {}, set()
     candidates = np.flatnonzero(cavity)
     depth = LINING_DEPTH * face.fapu.MNS * 1024.0
-    out = {}
+    out, beside = {}, set()
     for fid in LINED_POINTS:
         f = face.feature_points.get(fid)
         if fid not in own or f is None or f.followers:
@@ -246,6 +248,9 @@ def lining_controls(face: FaceModel, slices: dict[str, slice], rest: np.ndarray,
         p = rest[own[fid]]
         target = p - np.array([0.0, 0.0, depth])
         k = candidates[int(np.argmin(np.linalg.norm(rest[candidates] - target, axis=1)))]
-        if min(np.linalg.norm(rest[k] - target), np.linalg.norm(rest[k] - p)) <= depth and weld[k] != weld[own[fid]]:
+        behind = np.linalg.norm(rest[k] - target) <= depth
+        if (behind or np.linalg.norm(rest[k] - p) <= depth) and weld[k] != weld[own[fid]]:
             out[f"{fid}{MARGIN_MARK}{int(k)}"] = (int(k), 1.0)
-    return out
+            if not behind:
+                beside.add(f"{fid}{MARGIN_MARK}{int(k)}")
+    return out, beside

@@ -1,6 +1,6 @@
 """The lips: the stops that keep the inner lips from crossing each other or sinking behind the
-teeth (a lip's depth as a body, pushed out or rolled in, is openaxes.py's, as is the depth the
-corner FAPs lack).
+teeth, and a coarse mouth cavity's rim beside a corner kept inside the skin (a lip's depth as a
+body, pushed out or rolled in, is openaxes.py's, as is the depth the corner FAPs lack).
 
 The stops act on where the controls end (exact.ExactAxes.resolve), before the DFFD moves the skin.
 """
@@ -58,6 +58,21 @@ class Lips:
                 vertex = rig.control_vertex.get(lo)
                 share = float(jaw_share[vertex]) if jaw_share is not None and vertex is not None else 0.0
                 self.pairs.append(LipPair(index[up], index[lo], fp[up].copy(), fp[lo].copy(), share))
+        # A coarse cavity's rim beside a corner (Song's) must stay inside the skin around it.
+        # Following the corner it came out through the cheek when the corner went up and out
+        # (joy); left where it was, it came through when the corner went in (/u/). So it moves
+        # as the outer skin at its place does, but goes in and back as far as the corner when
+        # the corner goes further that way. The skin's motion is one row of the DFFD over the
+        # controls; a cavity control drives no outer skin, so the rim is not in its own row
+        # (were it, the rim would keep following its corner).
+        self._rims: list[tuple[int, np.ndarray, float]] = []
+        mid = 0.5 * (fp["2.4"][0] + fp["2.5"][0]) if "2.4" in fp and "2.5" in fp else 0.0
+        for cid, skin in (rig.rim_anchors or {}).items():
+            row = rig.deformer.vertex_matrix[skin] @ rig.deformer.second_matrix
+            rim = int(rig.control_of[rig.control_ids.index(cid)])
+            weights = np.asarray(row.todense()).reshape(-1)
+            if abs(weights[rim]) < 1e-9:
+                self._rims.append((rim, weights, float(np.sign(rig.controls[rim][0] - mid))))
         # The inner midpoints stay in front of the teeth they face: the upper lip and a lower lip
         # raised to the upper incisors' edge (f, v) in front of the upper teeth (9.10), the lower
         # lip below the lower incisors' edge in front of the lower teeth (9.11, which ride with it).
@@ -65,6 +80,16 @@ class Lips:
         if all(p in index for p in ("2.2", "2.3")) and all(p in fp for p in ("9.10", "9.11")):
             self.teeth = TeethStop(index["2.2"], index["2.3"], fp["2.2"].copy(), fp["2.3"].copy(), fp["9.10"].copy(),
                                    fp["9.11"].copy(), TEETH_BAND * face.fapu.MNS * 1024.0)
+
+    def follow_skin(self, dq: np.ndarray) -> None:
+        """Move each cavity rim beside a corner with the outer skin at its place (in place on the
+        controls' displacements, before the DFFD)."""
+        for rim, weights, outward in self._rims:
+            skin, corner = weights @ dq, dq[rim].copy()  # dq[rim]: its corner's motion (gain 1)
+            dq[rim] = skin
+            if outward * corner[0] < outward * skin[0]:
+                dq[rim, 0] = corner[0]
+            dq[rim, 2] = min(corner[2], skin[2])
 
     def stop(self, final: np.ndarray, jaw: JawMotion, dq: np.ndarray, exact: np.ndarray) -> None:
         """On the controls' final positions (after the jaw's turn, sent axes exact): inner lips

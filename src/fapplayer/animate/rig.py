@@ -94,6 +94,23 @@ class Rig:
     margins: dict[str, np.ndarray] = None  # lid region -> its visible margin (indices into rest)
     skull_factor: np.ndarray = None  # (n,) share of its DFFD motion each vertex keeps (anatomy)
     opening_gains: dict[str, float] = None  # lid controls -> their gain as their lid opens (FAP below 0)
+    rim_anchors: dict[str, int] = None  # lining controls beside their point -> the skin vertex (rest index) they move with
+
+
+def _rim_anchors(face: FaceModel, names: list[str], slices: dict[str, slice], rest: np.ndarray,
+                 vertices: list[int], ids: list[str]) -> dict[str, int]:
+    """Each lining control beside its point -> the nearest vertex of the outer skin (not the cavity)."""
+    if not ids:
+        return {}
+    outer = ~_cavity_vertices(face, names, slices, weld_ids(rest))
+    for name in names:
+        if face.parts[name].role != "skin":
+            outer[slices[name]] = False
+    candidates = np.flatnonzero(outer)
+    if not len(candidates):
+        return {}
+    near = [int(candidates[np.argmin(np.linalg.norm(rest[candidates] - rest[i], axis=1))]) for i in vertices]
+    return dict(zip(ids, near))
 
 
 def _cavity_vertices(face: FaceModel, names: list[str], slices: dict[str, slice], weld: np.ndarray) -> np.ndarray:
@@ -247,7 +264,8 @@ def build_rig(face: FaceModel, eyes: dict[str, tuple[np.ndarray, float]], cache:
     extra = lid_margin_controls(face, rest, regions, margins, fp, control_vertex, rig_warnings)
     extra.update(lid_fold_controls(face, slices, rest, extra, fp))
     extra.update(follower_controls(face, slices, control_vertex))
-    extra.update(lining_controls(face, slices, rest, control_vertex, weld_ids(rest)))
+    lining, beside = lining_controls(face, slices, rest, control_vertex, weld_ids(rest))
+    extra.update(lining)
     for lid_id, (i, gain) in extra.items():
         control_ids.append(lid_id)
         control_vertex[lid_id] = i
@@ -321,7 +339,8 @@ def build_rig(face: FaceModel, eyes: dict[str, tuple[np.ndarray, float]], cache:
     lattice = dffd.bounding_lattice(everything)
     rig = Rig(names, slices, rest, tuple(control_ids), control_of, controls, second, second_region, regions,
               derived, control_vertex, gains, warnings=rig_warnings, margins=margins,
-              opening_gains={c: opening_gain(g) for c, g in gains.items() if c.split(MARGIN_MARK)[0] in LID_ROOTS})
+              opening_gains={c: opening_gain(g) for c, g in gains.items() if c.split(MARGIN_MARK)[0] in LID_ROOTS},
+              rim_anchors=_rim_anchors(face, names, slices, rest, [control_vertex[c] for c in sorted(beside)], sorted(beside)))
     bands = _blend_bands(rest, regions, control_vertex, region_sources, taken, scale)
     rig.deformer = dffd.Deformer.build(rest, controls, second, lattice, second_groups=second_groups,
                                        vertex_groups=vertex_groups, blend_bands=bands, cache=cache)
