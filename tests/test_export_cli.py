@@ -127,9 +127,9 @@ def test_a_signal_during_export_leaves_nothing(tmp_path):
 
     from fapplayer.stream import FapStream, write_fap
 
-    stream = tmp_path / "long.fap"  # a minute at 25 fps: still fitting frames when the signal comes
-    v = np.zeros((1500, 68))
-    v[:, 2] = 300 + 300 * np.sin(np.arange(1500) / 7.0)
+    stream = tmp_path / "long.fap"  # four minutes at 25 fps: still fitting frames when the signal comes
+    v = np.zeros((6000, 68))
+    v[:, 2] = 300 + 300 * np.sin(np.arange(6000) / 7.0)
     write_fap(FapStream.from_values(v, fps=25.0), stream)
     out = tmp_path / "out"
     env = {**os.environ, "PYTHONPATH": str(PROJECT / "src")}
@@ -137,8 +137,10 @@ def test_a_signal_during_export_leaves_nothing(tmp_path):
                              "--audio", str(shared_path("streams", "xface_sample.wav"))],
                             stderr=subprocess.PIPE, text=True, env=env)
     try:
+        # The export says nothing until it is done, so the signal comes after a fixed 6 s: past
+        # the start-up, and a fifth of the 33 s this export takes on two cores.
         time.sleep(6)
-        assert proc.poll() is None
+        assert proc.poll() is None, "the export ended before the signal"
         proc.send_signal(signal.SIGTERM)
         _, err = proc.communicate(timeout=120)
     finally:

@@ -134,7 +134,7 @@ def test_a_stopped_batch_exits_128_plus_the_signal(tmp_path, signum):
     """The README promises 128 + N; a batch said 130 (Ctrl-C's) for every signal (issue 28, group 8)."""
     from test_batch import write_streams
 
-    write_streams(tmp_path / "in", 2, 3000)
+    write_streams(tmp_path / "in", 2, 12000)  # far longer than the wait below: stopped mid-item
     out = tmp_path / "out"
     proc = subprocess.Popen([sys.executable, "-m", "fapplayer", "batch", str(tmp_path / "in"), "-o", str(out),
                              "--size", "64x48", "--jobs", "1", "--quiet"], env=source_env(),
@@ -145,6 +145,7 @@ def test_a_stopped_batch_exits_128_plus_the_signal(tmp_path, signum):
             if out.is_dir() and any(p.suffix == ".mp4" for p in out.iterdir()):
                 break
             time.sleep(0.05)
+        assert proc.poll() is None, "the batch ended before the signal"
         proc.send_signal(signum)
         _, err = proc.communicate(timeout=120)
     finally:
