@@ -20,8 +20,6 @@ Run from the project root:
 from __future__ import annotations
 
 import argparse
-import importlib.util
-import json
 import sys
 from pathlib import Path
 
@@ -36,66 +34,43 @@ def main() -> int:
     parser.add_argument("names", nargs="*", help="expressions (default: all 36)")
     args = parser.parse_args()
     sys.path.insert(0, str(ROOT / "src"))
-    from fapplayer.animate import Animator
-    from fapplayer.heads import default_face
-    from fapplayer.heads.ict import ict_number, ict_part_vertex
+    sys.path.insert(0, str(ROOT / "tools"))
+    from fit_open_axes import Bench
+
+    from fapplayer.heads.ict import ict_number
     from fapplayer.mpeg4 import FAPS
 
-    spec = importlib.util.spec_from_file_location("ict_fidelity", args.shared / "tools" / "ict_fidelity.py")
-    fid = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(fid)
-    ict = args.shared / "faces" / "ict"
-    with np.load(ict / "expressions_dev.npz") as data:
-        names = [str(n) for n in data["names"]]
-        shapes = data["displacements"].astype(np.float64)
-    unknown = sorted(set(args.names) - set(names))
+    bench = Bench(args.shared)
+    unknown = sorted(set(args.names) - set(bench.names))
     if unknown:
         print(f"error: not in the development set: {', '.join(unknown)}", file=sys.stderr)
         return 2
-    landmarks = np.asarray(json.loads((ict / "vertex_indices.json").read_text())["idx_to_landmark_verts"])
-    face = default_face()
-    rest = np.zeros((shapes.shape[1], 3))
-    for name, part in face.parts.items():
-        rest[ict_number(name, np.arange(len(part.vertices)))] = part.vertices
-    number_of = {}
-    for k, fp in face.feature_points.items():
-        if fp.part is not None and fp.vertex is not None:
-            number_of[k] = int(ict_number(fp.part, fp.vertex))
-        else:
-            number_of[k] = int(np.argmin(np.linalg.norm(rest - np.asarray(fp.position), axis=1)))
-    n_face = fid.N_FACE
-    owner = [ict_part_vertex(n) for n in range(n_face)]
-    animator = Animator(face)
-    rig = animator.rig
+    with np.load(bench.source) as data:
+        shapes = data["displacements"].astype(np.float64)
+    now = bench.scores(None, args.names or None)
+    rig = bench.animator.rig
+    n_face = len(bench.rest)
     # The rig's vertices in ICT's numbering, and each first-level control's own vertex.
     ict_of = np.concatenate([ict_number(p, np.arange(rig.slices[p].stop - rig.slices[p].start)) for p in rig.parts])
     control_vertex = {int(rig.control_of[j]): rig.control_vertex[cid]
                       for j, cid in enumerate(rig.control_ids) if cid in rig.control_vertex}
     on_face = ict_of < n_face
-
-    def figure(posed: np.ndarray, d: np.ndarray, mask: np.ndarray) -> float:
-        err = np.linalg.norm(posed - d[:n_face], axis=1)[mask].mean()
-        return float(err / np.linalg.norm(d[:n_face], axis=1)[mask].mean())
-
-    now_all, ceiling_all = [], []
-    for name in args.names or names:
-        d = shapes[names.index(name)]
-        mask = fid.moved_mask(d, rest, landmarks)
-        values = fid.encode(face, number_of, d, rest)
-        pose = animator.pose(values)
-        now = figure(np.array([pose.parts[p][i] for p, i in owner]) - rest[:n_face], d, mask)
+    ceilings = []
+    for name, (values, d, mask) in zip(bench.names, bench.cases):
+        if name not in now:
+            continue
+        full = shapes[bench.names.index(name)]
         dq = np.zeros((len(rig.controls), 3))
         for c, i in control_vertex.items():
-            dq[c] = d[ict_of[i]]
+            dq[c] = full[ict_of[i]]
         moved = rig.deformer.deform(dq) - rig.rest
         placed = np.zeros((n_face, 3))
         placed[ict_of[on_face]] = moved[on_face]
-        ceiling = figure(placed, d, mask)
-        now_all.append(now)
-        ceiling_all.append(ceiling)
+        err = np.linalg.norm(placed - d, axis=1)[mask].mean()
+        ceilings.append(float(err / np.linalg.norm(d, axis=1)[mask].mean()))
         sent = " ".join(f"{k + 1}:{values[k]:.0f}" for k in np.flatnonzero(np.abs(values) >= 1))
-        print(f"{name:18s} now {now:.3f}  ceiling {ceiling:.3f}  sent {sent}")
-    print(f"mean: now {np.mean(now_all):.3f}, ceiling {np.mean(ceiling_all):.3f} over {len(now_all)} expressions")
+        print(f"{name:18s} now {now[name]:.3f}  ceiling {ceilings[-1]:.3f}  sent {sent}")
+    print(f"mean: now {np.mean(list(now.values())):.3f}, ceiling {np.mean(ceilings):.3f} over {len(ceilings)} expressions")
     print("(FAP numbers: " + ", ".join(f"{f.number} {f.name}" for f in FAPS if f.number in (19, 21, 23, 25)) + ")")
     return 0
 
