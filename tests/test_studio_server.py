@@ -73,12 +73,27 @@ def test_serves_the_page_the_session_the_photos_and_the_head(studio):
     assert info["outputs"]["points"]["side"].endswith("me.side.json") and info["outputs"]["fdp"].endswith("me.fdp.json")
     assert request(server, "GET", "/photo/front.jpg")[1][:3] == b"\xff\xd8\xff"
     mask = Image.open(io.BytesIO(request(server, "GET", "/mask/side.png")[1]))
-    assert mask.size == (600, 400) and mask.mode == "L"  # the face weight photo_texture gives each pixel
+    assert mask.size == (600, 400) and mask.mode == "L"
     from fapplayer.web.preview import unpack
 
     header, arrays = unpack(request(server, "GET", "/topology.bin")[1])
     assert [p["name"] for p in header["parts"]] == ["skin", "eye_left", "eye_right"] and header["parts"][0]["photo"]
     np.testing.assert_array_equal(arrays["skin.faces"], session.face.parts["skin"].faces)
+
+
+def test_the_mask_shown_is_the_weight_the_texture_gives(studio):
+    """The page previews the blend Save writes: the same feathering of the photo's mask."""
+    from dataclasses import replace
+
+    from fapplayer.fit.texture import photo_weight
+
+    photo = studio[0].photos["side"]
+    mask = np.zeros((400, 600), bool)
+    mask[60:340, 150:450] = True  # a face region far smaller than the photo
+    shown = Image.open(io.BytesIO(replace(photo, mask=mask).mask_png()))
+    weight = photo_weight(mask, photo.image)
+    assert 0 < weight[200, 160] < 1  # feathered inside its edge
+    np.testing.assert_allclose(np.asarray(shown) / 255.0, weight, atol=0.5 / 255)
 
 
 @pytest.mark.parametrize("path", ["/photo/../studio.py", "/photo/top.jpg", "/mask/front.jpg", "/texture/skin.png",

@@ -293,6 +293,12 @@ def _extent(mask: np.ndarray | None, default: float) -> float:
     return default if mask is None or not np.any(mask) else float(np.sqrt(np.count_nonzero(mask)))
 
 
+def photo_weight(mask: np.ndarray | None, image: Image.Image | np.ndarray) -> np.ndarray | None:
+    """The weight photo_texture gives each pixel of a photo: its mask feathered over FEATHER of
+    the mask's size (None without a mask: every pixel counts)."""
+    return feathered(mask, FEATHER * _extent(mask, max(np.asarray(image).shape[:2])))
+
+
 def photo_texture(face: FaceModel, pair: PhotoPair, front_image: Image.Image, side_image: Image.Image | None, *,
                   size: tuple[int, int] = (1024, 512),
                   front_mask: np.ndarray | None = None, side_mask: np.ndarray | None = None,
@@ -314,11 +320,8 @@ def photo_texture(face: FaceModel, pair: PhotoPair, front_image: Image.Image, si
 
     from .targets import eye_separation
 
-    front_size = max(np.asarray(front_image).shape[:2])
-    front_weight = feathered(front_mask, FEATHER * _extent(front_mask, front_size))
-    side_weight = None
-    if side_image is not None:
-        side_weight = feathered(side_mask, FEATHER * _extent(side_mask, max(np.asarray(side_image).shape[:2])))
+    front_weight = photo_weight(front_mask, front_image)
+    side_weight = None if side_image is None else photo_weight(side_mask, side_image)
     tolerance = 0.05 * eye_separation(face)
     front = _Photo(face, front_image, front_weight, pair.front_camera_pose, pair.front)
     side = None if side_image is None else _Photo(face, side_image, side_weight, pair.side_camera_pose, pair.side)

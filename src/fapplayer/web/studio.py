@@ -68,16 +68,16 @@ class Photo:
         return buffer.getvalue()
 
     def mask_png(self) -> bytes:
-        """The photo's face weight (photo_texture's feathered mask) as a grey PNG, white all over without a mask."""
+        """The weight Save's texture gives each pixel (texture.photo_weight) as a grey PNG, white all over without a mask."""
         from PIL import Image
 
-        from ..fit.texture import feathered
+        from ..fit.texture import photo_weight
 
         size = self.image.size
-        if self.mask is None:
+        weight = photo_weight(self.mask, self.image)
+        if weight is None:
             image = Image.new("L", size, 255)
         else:
-            weight = feathered(self.mask, 0.03 * max(size))
             image = Image.fromarray(np.round(255 * weight).astype(np.uint8), "L")
         if max(size) > PHOTO_SIDE:
             k = PHOTO_SIDE / max(size)
