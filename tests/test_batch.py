@@ -195,6 +195,26 @@ def test_a_worker_that_does_not_share_outdir_sends_the_video_back(corpus, tmp_pa
     assert not Path("/elsewhere").exists()
 
 
+def test_a_stream_rewritten_after_the_plan_is_not_rendered(corpus, tmp_path):
+    """The report records the hash of the bytes planned: the worker renders those or none."""
+    import hashlib
+
+    from fapplayer.batch.worker import Job, render_job
+    from fapplayer.options import DEFAULT_BACKGROUND
+
+    stream = tmp_path / "s.fap"
+    planned = corpus[1][0].read_bytes()
+    stream.write_bytes(planned)
+    job = Job(0, stream, tmp_path / "s.mp4", None, None, None, SIZE, "front", DEFAULT_BACKGROUND, None,
+              stream_sha256=hashlib.sha256(planned).hexdigest())
+    stream.write_bytes(corpus[1][1].read_bytes())  # rewritten between the plan and the render
+    status = render_job(job)
+    assert status["status"] == "failed" and "changed since the batch read it" in status["error"], status
+    assert not (tmp_path / "s.mp4").exists()
+    stream.write_bytes(planned)
+    assert render_job(job)["status"] == "ok"
+
+
 def test_a_worker_keeps_its_renderer_between_jobs_and_threads(corpus, tmp_path, monkeypatch):
     import threading
 

@@ -255,7 +255,8 @@ def _run(items: list[BatchItem], outdir: Path, report_path: Path, runner, descri
         expected = _plan(item, status, previous, force)
         if expected is not None:
             todo.append(Job(index, item.stream, item.output, item.audio, item.face, item.fdp, tuple(item.size),
-                            item.view, tuple(item.background), item.fps, backend=backend))
+                            item.view, tuple(item.background), item.fps, backend=backend,
+                            stream_sha256=status.settings["stream_sha256"]))
             status.frames = expected  # until done: what the progress line counts on
     report = BatchReport(report_path, description, statuses)
     report.start()

@@ -54,6 +54,9 @@ class Job:
     stream_data: bytes | None = None
     audio_data: bytes | None = None
     attempts: int = 0
+    # The SHA-256 of the stream's bytes the batch planned and records: the worker renders those
+    # bytes or none (a stream rewritten since is refused, not recorded under the old hash).
+    stream_sha256: str | None = None
 
     @property
     def face_key(self) -> tuple[str | None, str | None]:
@@ -139,9 +142,24 @@ def render_job(job: Job) -> dict:
         return result
 
 
+def _planned_stream(job: Job):
+    """The job's stream, parsed from the bytes the batch planned (read here when they did not travel with the job)."""
+    import hashlib
+
+    from ..errors import FapFormatError, read_input
+    from ..stream import parse_fap
+
+    data = job.stream_data
+    if data is None:
+        data = read_input(job.stream, FapFormatError, "a .fap stream")
+    if job.stream_sha256 is not None and hashlib.sha256(data).hexdigest() != job.stream_sha256:
+        raise FapplayerError("changed since the batch read it: run the batch again to render what it holds now",
+                             job.stream)
+    return parse_fap(data, source=str(job.stream))
+
+
 def _play(job: Job) -> dict:
     from ..play.player import play
-    from ..stream import parse_fap
     from .report import face_source_stats
 
     animator = _animator(job.face, job.fdp)
@@ -149,11 +167,11 @@ def _play(job: Job) -> dict:
     options = dict(size=job.size, view=job.view, background=job.background, backend=job.backend, fps=job.fps,
                    progress=False, animator=animator, renderer=renderer)
     try:
+        stream = _planned_stream(job)
         if job.stream_data is None:
-            result = play(job.stream, job.output, audio=job.audio, **options)
+            result = play(stream, job.output, audio=job.audio, **options)
             video = None
         else:
-            stream = parse_fap(job.stream_data, source=str(job.stream))
             with tempfile.TemporaryDirectory(prefix="fapplayer-batch-") as tmp:
                 audio = None
                 if job.audio_data is not None:
