@@ -48,7 +48,8 @@ def session(folder: Path, identity: bool):
     from fapplayer.heads import default_face
     from fapplayer.render import Renderer
     from fapplayer.render.camera import project
-    from fapplayer.web.studio import Outputs, Studio, StudioServer
+    from fapplayer.fit.personalise import FitOutputs
+    from fapplayer.web.studio import Studio, StudioServer
 
     face = default_face()
     images, given = {}, {}
@@ -61,7 +62,7 @@ def session(folder: Path, identity: bool):
         given[view] = given_points(dict(zip(ids, pixels)))
     photos = find_points(images["front"], images["side"], front_given=given["front"], side_given=given["side"])
     studio = Studio(face, photos, {"front": folder / "front.png", "side": folder / "side.png"},
-                    Outputs.beside(folder / "me.glb", None, ["front", "side"]),
+                    FitOutputs.beside(folder / "me.glb", None, ["front", "side"]),
                     modes=ict_identity_modes_100() if identity else None)
     return studio, StudioServer(studio)
 

@@ -49,7 +49,8 @@ def photo_of(face, view: str):
 def studio(tmp_path_factory):
     from fapplayer.fit.landmarks import mesh_table
     from fapplayer.heads import default_face
-    from fapplayer.web.studio import Outputs, Studio, StudioServer
+    from fapplayer.fit.personalise import FitOutputs
+    from fapplayer.web.studio import Studio, StudioServer
 
     face = default_face()
     folder = tmp_path_factory.mktemp("studio")
@@ -63,7 +64,7 @@ def studio(tmp_path_factory):
     for view, image in (("front", front_image), ("side", side_image)):
         image.save(folder / f"{view}.png")
     photos = find_points(front_image, side_image, front_given=given_points(front), side_given=given_points(side))
-    outputs = Outputs.beside(folder / "me.glb", None, ["front", "side"])
+    outputs = FitOutputs.beside(folder / "me.glb", None, ["front", "side"])
     session = Studio(face, photos, {"front": folder / "front.png", "side": folder / "side.png"}, outputs)
     server = StudioServer(session)
     server.start()

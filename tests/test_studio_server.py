@@ -39,7 +39,8 @@ def side_px(p: np.ndarray) -> np.ndarray:
 
 @pytest.fixture(scope="module")
 def studio(tmp_path_factory):
-    from fapplayer.web.studio import Outputs, Studio, StudioServer
+    from fapplayer.fit.personalise import FitOutputs
+    from fapplayer.web.studio import Studio, StudioServer
 
     face = synthetic_head()
     folder = tmp_path_factory.mktemp("studio")
@@ -53,7 +54,7 @@ def studio(tmp_path_factory):
     photos = find_points(images["front"], images["side"], front_given=given_points(points["front"]),
                          side_given=given_points(points["side"]))
     session = Studio(face, photos, {"front": folder / "front.png", "side": folder / "side.png"},
-                     Outputs.beside(folder / "me.glb", None, ["front", "side"]))
+                     FitOutputs.beside(folder / "me.glb", None, ["front", "side"]))
     server = StudioServer(session)
     server.start()
     yield session, server

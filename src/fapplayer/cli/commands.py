@@ -156,14 +156,10 @@ def compare(args: argparse.Namespace) -> int:
 
 def fit(args: argparse.Namespace) -> int:
     """fapplayer fit TARGETS -o OUT, or fapplayer fit --front F [--side S] -o OUT."""
-    import json
-    from pathlib import Path
-
-    from ..face.io import load_face, write_face
-    from ..face.io.export import face_files
-    from ..files import check_outputs, one_commit, write_text
+    from ..face.io import load_face
+    from ..files import check_outputs
     from ..fit import fit_person, read_targets
-    from ..fit.personalise import read_photo
+    from ..fit.personalise import FitOutputs, read_photo
     from ..heads import default_face
 
     if args.side and not args.front:
@@ -173,19 +169,14 @@ def fit(args: argparse.Namespace) -> int:
                              "--front PHOTO [--side PHOTO], found neither")
     if not args.output:
         raise FapplayerError("expected -o OUT, the fitted face to write (.glb, .gltf or .obj), found none")
-    output = Path(args.output)
-    stem = output.with_name(output.stem)
     # The points found on a photo are written beside the output, to be corrected and given back
     # with --front-landmarks / --side-landmarks; points given that way are not written again.
-    found_files = {}
     # The page saves both photos' points, moved or not (so --X-landmarks must not name them).
-    if args.front and (args.interactive or not args.front_landmarks):
-        found_files["the front photo's points"] = Path(f"{stem}.front.json")
-    if args.side and (args.interactive or not args.side_landmarks):
-        found_files["the side photo's points"] = Path(f"{stem}.side.json")
-    outputs = {("-o" if what == "the mesh" else "--fdp-out" if what == "the FDP" else what): path
-               for what, path in face_files(args.output, args.fdp_out).items()}
-    check_outputs({**outputs, **found_files},
+    views = [view for view, photo, given in (("front", args.front, args.front_landmarks),
+                                             ("side", args.side, args.side_landmarks))
+             if photo and (args.interactive or not given)]
+    outputs = FitOutputs.beside(args.output, args.fdp_out, views)
+    check_outputs(outputs.files(),
                   {"TARGETS": args.targets, "--front": args.front, "--side": args.side,
                    "--front-landmarks": args.front_landmarks, "--side-landmarks": args.side_landmarks,
                    **face_inputs(args.face, args.fdp)})
@@ -199,14 +190,14 @@ def fit(args: argparse.Namespace) -> int:
         raise FapplayerError("--interactive adjusts points on photos: give --front PHOTO (and --side PHOTO), "
                              "not TARGETS.json")
     face = load_face(args.face, args.fdp) if args.face else default_face()
-    check_outputs({**outputs, **found_files}, loaded_face_inputs(face))
+    check_outputs(outputs.files(), loaded_face_inputs(face))
     notes = list(face.warnings)
     # The built-in head has identity modes: the fit finds the person's shape before DFFD.
     modes = None
     if not args.face and not args.no_identity:
         from ..fit import ict_identity_modes_100
         modes = ict_identity_modes_100()
-    point_files: dict[Path, str] = {}
+    points: dict[str, dict] = {}
     if args.targets is not None:
         targets = read_targets(args.targets)
         try:
@@ -219,7 +210,7 @@ def fit(args: argparse.Namespace) -> int:
         notes += fitted.warnings
         summary = f"fitted {len(targets)} feature points of {face.name!r}"
     elif args.interactive:
-        return _fit_interactive(args, face, modes, notes)
+        return _fit_interactive(args, face, modes, notes, outputs)
     else:
         from ..fit.personalise import find_points, personalise, read_points
 
@@ -231,15 +222,11 @@ def fit(args: argparse.Namespace) -> int:
                              identity=not args.no_identity, head_outline=args.head_outline)
         notes += result.warnings
         fitted = result.face
-        point_files = {path: json.dumps(result.points_json("front" if "front" in what else "side"), indent=1) + "\n"
-                       for what, path in found_files.items()}
+        points = {view: result.points_json(view) for view in outputs.points}
         summary = f"fitted {len(result.fit.measured)} feature points of {face.name!r} from photos"
-    with one_commit():  # the head and the points found for it: all new, or none
-        for path, text in point_files.items():
-            write_text(path, text)
-        mesh, fdp = write_face(fitted, args.output, args.fdp_out)
+    mesh, fdp, *_ = outputs.write(fitted, points)  # the head and the points found for it: all new, or none
     if args.front:
-        _print_found(photos.front, photos.side, result.fit, found_files)
+        _print_found(photos.front, photos.side, result.fit, outputs.points)
     for note in dict.fromkeys(notes):
         print(f"warning: {note}", file=sys.stderr)
     print(f"{summary}: wrote {mesh} and {fdp}")
@@ -247,20 +234,19 @@ def fit(args: argparse.Namespace) -> int:
     return 0
 
 
-def _fit_interactive(args: argparse.Namespace, face, modes, notes: list[str]) -> int:
-    """fapplayer fit --interactive: the points found (or given) shown on a page to adjust; Save writes."""
+def _fit_interactive(args: argparse.Namespace, face, modes, notes: list[str], outputs) -> int:
+    """fapplayer fit --interactive: the points found (or given) shown on a page to adjust; Save writes `outputs`."""
     import signal
     from pathlib import Path
 
     from ..fit.personalise import find_points, read_photo, read_points
-    from ..web.studio import Outputs, Studio, StudioServer
+    from ..web.studio import Studio, StudioServer
 
     photos = find_points(read_photo(args.front), read_photo(args.side) if args.side else None,
                          front_path=args.front, side_path=args.side,
                          front_given=read_points(args.front_landmarks) if args.front_landmarks else None,
                          side_given=read_points(args.side_landmarks) if args.side_landmarks else None)
     notes += photos.warnings
-    outputs = Outputs.beside(args.output, args.fdp_out, ["front", "side"] if photos.side is not None else ["front"])
     studio = Studio(face, photos, {"front": Path(args.front), "side": args.side and Path(args.side)}, outputs,
                     modes=modes, head_outline=args.head_outline)
     _print_found(photos.front, photos.side, None, {})
@@ -298,8 +284,9 @@ def _fit_interactive(args: argparse.Namespace, face, modes, notes: list[str]) ->
     return 0
 
 
-def _print_found(front, side, result, written: dict) -> None:
-    """Which points each photo gave (and how sure), and which the identity prior placed."""
+def _print_found(front, side, result, written: dict[str, os.PathLike]) -> None:
+    """Which points each photo gave (and how sure), which the identity prior placed, and where
+    each photo's points were written (`written`: view -> path)."""
     def listing(points):
         return ", ".join(f"{k} ({points.confidence.get(k, '?')})" for k in sorted(points.points, key=_fp_order))
 
@@ -311,9 +298,8 @@ def _print_found(front, side, result, written: dict) -> None:
         print(f"side photo: {len(side.points)} points {origin} on the profile: {listing(side)}")
     if result is not None and result.from_prior:
         print(f"from the identity prior ({len(result.from_prior)}): {', '.join(sorted(result.from_prior, key=_fp_order))}")
-    for what, path in written.items():
-        print(f"wrote {what} to {path} (correct them and give them back with "
-              f"--{'front' if 'front' in what else 'side'}-landmarks)")
+    for view, path in written.items():
+        print(f"wrote the {view} photo's points to {path} (correct them and give them back with --{view}-landmarks)")
 
 
 def _fp_order(fp: str) -> tuple[int, int]:

@@ -12,6 +12,7 @@ again, with `dffd=False` for a quick preview and `texture=False` to skip the tex
 from __future__ import annotations
 
 import json
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -128,29 +129,48 @@ class Personal:
     def save(self, mesh_path: str | Path, fdp_path: str | Path | None = None, *, points: bool = True) -> list[Path]:
         """Write the head (.glb, .gltf or .obj) and its JSON FDP, and, with `points`, the photos'
         points beside it as STEM.front.json and STEM.side.json; returns the paths written."""
-        from ..face.io import write_face
+        views = (["front", "side"] if self.photos.side is not None else ["front"]) if points else []
+        outputs = FitOutputs.beside(mesh_path, fdp_path, views)
+        return outputs.write(self.face, {view: self.points_json(view) for view in views})
+
+
+@dataclass
+class FitOutputs:
+    """What a fit writes in one commit: the head, its FDP and the points of each photo beside it."""
+
+    mesh: Path
+    fdp: Path | None = None
+    points: dict[str, Path] = field(default_factory=dict)  # view -> STEM.VIEW.json
+
+    @classmethod
+    def beside(cls, mesh: str | Path, fdp: str | Path | None, views: Sequence[str]) -> FitOutputs:
+        """The outputs of `fapplayer fit -o MESH [--fdp-out FDP]`: the point files of `views` beside the mesh."""
+        mesh = Path(mesh)
+        stem = mesh.with_name(mesh.stem)
+        return cls(mesh, Path(fdp) if fdp else None, {v: Path(f"{stem}.{v}.json") for v in views})
+
+    def files(self) -> dict[str, Path]:
+        """Every file, by the option or the photo that names it (for check_outputs)."""
         from ..face.io.export import face_files
+
+        named = {("-o" if what == "the mesh" else "--fdp-out" if what == "the FDP" else what): path
+                 for what, path in face_files(self.mesh, self.fdp).items()}
+        return {**named, **{f"the {v} photo's points": p for v, p in self.points.items()}}
+
+    def write(self, face: FaceModel, points: Mapping[str, dict]) -> list[Path]:
+        """Write `face` and each view's points (JSON as read_points reads it) in one commit, after
+        checking every output at once (an FDP named like a points file would be lost under it);
+        returns the mesh, the FDP and the points files."""
+        from ..face.io import write_face
         from ..files import check_outputs, one_commit, write_text
 
-        views = points_files(mesh_path, self.photos.side is not None) if points else {}
-        # One set checked at once: an FDP named like a points file would be lost under it.
-        check_outputs({**face_files(mesh_path, fdp_path), **{f"the {v} photo's points": p for v, p in views.items()}})
+        check_outputs(self.files())
         with one_commit():  # the head and the points it was fitted to: all new, or none
-            written = list(write_face(self.face, mesh_path, fdp_path))
-            for view, path in views.items():
-                write_text(path, json.dumps(self.points_json(view), indent=1) + "\n")
+            written = list(write_face(face, self.mesh, self.fdp))
+            for view, path in self.points.items():
+                write_text(path, json.dumps(points[view], indent=1) + "\n")
                 written.append(path)
         return written
-
-
-def points_files(mesh_path: str | Path, side: bool) -> dict[str, Path]:
-    """Where `Personal.save` writes the photos' points: {"front": STEM.front.json[, "side": ...]}."""
-    mesh_path = Path(mesh_path)
-    stem = mesh_path.with_name(mesh_path.stem)
-    files = {"front": Path(f"{stem}.front.json")}
-    if side:
-        files["side"] = Path(f"{stem}.side.json")
-    return files
 
 
 def read_landmarks(path: str | Path) -> dict[str, np.ndarray]:

@@ -23,8 +23,8 @@ import json
 import math
 import threading
 import time
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Mapping
+from dataclasses import dataclass
 from http import HTTPStatus
 from pathlib import Path
 from typing import TYPE_CHECKING, Callable
@@ -37,7 +37,7 @@ from .server import TYPES, LocalServer, Reply, refusal
 if TYPE_CHECKING:
     from ..face import FaceModel
     from ..fit.landmarks import PhotoPoints
-    from ..fit.personalise import Photos
+    from ..fit.personalise import FitOutputs, Photos
     from ..fit.photos import PhotoFit
 
 VIEWS = ("front", "side")
@@ -87,30 +87,6 @@ class Photo:
         return buffer.getvalue()
 
 
-@dataclass
-class Outputs:
-    """What Save writes: the mesh, its FDP, the points of each photo."""
-
-    mesh: Path
-    fdp: Path | None = None
-    points: dict[str, Path] = field(default_factory=dict)  # view -> STEM.VIEW.json
-
-    @classmethod
-    def beside(cls, mesh: str | Path, fdp: str | Path | None, views: Sequence[str]) -> Outputs:
-        """The outputs `fapplayer fit -o MESH` writes, the point files of `views` beside the mesh."""
-        mesh = Path(mesh)
-        stem = mesh.with_name(mesh.stem)
-        return cls(mesh, Path(fdp) if fdp else None, {v: Path(f"{stem}.{v}.json") for v in views})
-
-    def files(self) -> dict[str, Path]:
-        """Every file, by what it is (for check_outputs)."""
-        from ..face.io.export import face_files
-
-        named = {("-o" if what == "the mesh" else "--fdp-out" if what == "the FDP" else what): path
-                 for what, path in face_files(self.mesh, self.fdp).items()}
-        return {**named, **{f"the {v} photo's points": p for v, p in self.points.items()}}
-
-
 def posted_points(data: bytes, views: tuple[str, ...]) -> dict[str, dict[str, list[float]]]:
     """Posted points: JSON {"front": {"3.5": [u, v], ...}, "side": {...}}, checked; a bad one is a FapplayerError."""
     from ..mpeg4 import FEATURE_POINTS
@@ -153,7 +129,7 @@ def points_key(points: Mapping[str, Mapping[str, list[float]]]) -> str:
 class Studio:
     """The session: the face to fit, the photos and their points, the outputs; fits and saves."""
 
-    def __init__(self, face: FaceModel, photos, paths: Mapping[str, Path | None], outputs: Outputs, *,
+    def __init__(self, face: FaceModel, photos, paths: Mapping[str, Path | None], outputs: FitOutputs, *,
                  modes: Mapping[str, np.ndarray] | None = None, head_outline: bool = False, name: str | None = None):
         from .preview import topology
 
@@ -278,25 +254,21 @@ class Studio:
         return True
 
     def _save(self, points: Mapping[str, Mapping[str, list[float]]]) -> dict:
-        from ..face.io import write_face
-        from ..files import check_outputs, one_commit, write_text
+        from ..files import check_outputs
         from ..fit.texture import photo_texture
 
         fitted, seconds = self.fit(points)
-        check_outputs(self.outputs.files())  # the folder may have changed since the page opened
+        check_outputs(self.outputs.files())  # the folder may have changed since the page opened (before the texture)
         photos = self.edited(points)
         with self.work:
             start = time.perf_counter()
             textured = photo_texture(fitted.face, fitted.pair, photos.front_image, photos.side_image,
                                      front_mask=self.photos["front"].mask,  # the page's points move no mesh landmark
                                      side_mask=photos.side_silhouette)
-            with one_commit():  # the head and both photos' points: all new, or none
-                mesh, fdp = write_face(textured, self.outputs.mesh, self.outputs.fdp)
-                written = [str(mesh), str(fdp)]
-                for view, path in self.outputs.points.items():
-                    found = self.photo_points(view, points.get(view, {}))
-                    write_text(path, json.dumps(found.as_json(), indent=1) + "\n")
-                    written.append(str(path))
+            paths = self.outputs.write(textured, {view: self.photo_points(view, points.get(view, {})).as_json()
+                                                  for view in self.outputs.points})
+            written = [str(p) for p in paths]
+            mesh = paths[0]
             self.saved_glb = mesh.read_bytes() if mesh.suffix.lower() == ".glb" else None
             self.saved_key = points_key(points)
             seconds += time.perf_counter() - start
