@@ -159,7 +159,7 @@ def fit(args: argparse.Namespace) -> int:
     from ..face.io import load_face
     from ..files import check_outputs
     from ..fit import fit_person, read_targets
-    from ..fit.personalise import FitOutputs, read_photo
+    from ..fit.personalise import FitOutputs
     from ..heads import default_face
 
     if args.side and not args.front:
@@ -212,12 +212,9 @@ def fit(args: argparse.Namespace) -> int:
     elif args.interactive:
         return _fit_interactive(args, face, modes, notes, outputs)
     else:
-        from ..fit.personalise import find_points, personalise, read_points
+        from ..fit.personalise import personalise
 
-        photos = find_points(read_photo(args.front), read_photo(args.side) if args.side else None,
-                             front_path=args.front, side_path=args.side,
-                             front_given=read_points(args.front_landmarks) if args.front_landmarks else None,
-                             side_given=read_points(args.side_landmarks) if args.side_landmarks else None)
+        photos = _photo_points(args)
         result = personalise(photos, face=face if args.face else None, modes=modes,
                              identity=not args.no_identity, head_outline=args.head_outline)
         notes += result.warnings
@@ -234,18 +231,24 @@ def fit(args: argparse.Namespace) -> int:
     return 0
 
 
+def _photo_points(args: argparse.Namespace):
+    """The photos of `fit --front [--side]` with their points: found, or read from --X-landmarks."""
+    from ..fit.personalise import find_points, read_photo, read_points
+
+    return find_points(read_photo(args.front), read_photo(args.side) if args.side else None,
+                       front_path=args.front, side_path=args.side,
+                       front_given=read_points(args.front_landmarks) if args.front_landmarks else None,
+                       side_given=read_points(args.side_landmarks) if args.side_landmarks else None)
+
+
 def _fit_interactive(args: argparse.Namespace, face, modes, notes: list[str], outputs) -> int:
     """fapplayer fit --interactive: the points found (or given) shown on a page to adjust; Save writes `outputs`."""
     import signal
     from pathlib import Path
 
-    from ..fit.personalise import find_points, read_photo, read_points
     from ..web.studio import Studio, StudioServer
 
-    photos = find_points(read_photo(args.front), read_photo(args.side) if args.side else None,
-                         front_path=args.front, side_path=args.side,
-                         front_given=read_points(args.front_landmarks) if args.front_landmarks else None,
-                         side_given=read_points(args.side_landmarks) if args.side_landmarks else None)
+    photos = _photo_points(args)
     notes += photos.warnings
     studio = Studio(face, photos, {"front": Path(args.front), "side": args.side and Path(args.side)}, outputs,
                     modes=modes, head_outline=args.head_outline)
