@@ -332,7 +332,7 @@ def face_pixels(image, mesh: np.ndarray) -> np.ndarray:
     cheeks and the nose."""
     from scipy.ndimage import binary_dilation
 
-    from .texture import hull_mask
+    from .texture import LUMA, hull_mask
 
     w, h = image.size
     mesh = np.asarray(mesh, float)[:MESH_POINTS, :2]
@@ -345,7 +345,7 @@ def face_pixels(image, mesh: np.ndarray) -> np.ndarray:
         return hull
     box = (slice(y0, y1), slice(x0, x1))
     rgb = np.asarray(image.crop((x0, y0, x1, y1)).convert("RGB"), np.float32)
-    luminance = np.maximum(rgb @ np.array([0.299, 0.587, 0.114], np.float32), 1.0)
+    luminance = np.maximum(rgb @ LUMA.astype(np.float32), 1.0)
     colour = np.stack([(rgb[..., 2] - luminance) / luminance, (rgb[..., 0] - luminance) / luminance,
                        np.log(luminance)], axis=-1)
     size = float(np.ptp(mesh[:, 0]))  # the face's width

@@ -25,6 +25,7 @@ if TYPE_CHECKING:
     from .cameras import PhotoPair
 
 FALLBACK_WEIGHT = 0.05  # the head's own albedo against a photo's full weight of 1
+LUMA = np.array([0.299, 0.587, 0.114])  # an RGB colour's luminance (Rec. 601 weights)
 #: Taking a photo's shading out multiplies a colour by at most this, or divides it by as much,
 #: and fully only where the photo sees the surface at least this well (cos^2 of the angle).
 MAX_CORRECTION = 1.5
@@ -151,7 +152,7 @@ def shading(colours: np.ndarray, normals: np.ndarray, weights: np.ndarray, round
     keep = w > 0.05
     if keep.sum() < 50:
         return None
-    lum = np.asarray(colours, float)[keep] @ np.array([0.299, 0.587, 0.114])
+    lum = np.asarray(colours, float)[keep] @ LUMA
     basis, w = sh_basis(normals[keep]), w[keep]
     scale = max(float(np.average(lum, weights=w)), 1e-6)
     ridge = np.diag([0.0, 1e-3, 1e-3, 1e-3, 3e-3, 3e-3, 3e-3, 3e-3, 3e-3][:basis.shape[1]]) * w.sum()
@@ -277,15 +278,25 @@ def matched_albedo(albedo: np.ndarray, photo: np.ndarray, total: np.ndarray, hit
         out = out.reshape(-1, field.shape[2])[where]
         return out[:, :-1] / np.maximum(out[:, -1:], 1e-9), out[:, -1]
 
-    luminance = albedo @ np.array([0.299, 0.587, 0.114])
-    skin = (luminance > 0.75 * np.median(luminance)).astype(float)
-    plain, _ = blurred(albedo, skin)  # the albedo's skin colour, without its features
+    plain, _ = blurred(albedo, albedo_skin(albedo))  # the albedo's skin colour, without its features
     ratio = np.log(np.maximum(photo / np.maximum(total, 1e-9)[:, None], 1.0)) - np.log(np.maximum(albedo, 1.0))
     overall = np.median(ratio[seen], axis=0)
     local, near = blurred(ratio - overall, seen.astype(float))
     closeness = np.clip(near / 0.2, 0.0, 1.0)[:, None]
     base = albedo * (1.0 - closeness) + plain * closeness
     return base * np.exp(overall + local * closeness)
+
+
+def albedo_skin(albedo: np.ndarray) -> np.ndarray:
+    """(n,) 1 where a head's own colours (n, 3) are skin, 0 where darker (hair painted on the
+    scalp, the brows, the lips): brighter than three quarters of their median luminance."""
+    luminance = albedo @ LUMA
+    return (luminance > 0.75 * np.median(luminance)).astype(float)
+
+
+def photo_part(part: FacePart) -> bool:
+    """Whether the photos texture this part: skin, but not the mouth's inside."""
+    return part.role == "skin" and "mouth_cavity" not in part.regions and len(part.faces) > 0
 
 
 def _extent(mask: np.ndarray | None, default: float) -> float:
@@ -328,7 +339,7 @@ def photo_texture(face: FaceModel, pair: PhotoPair, front_image: Image.Image, si
     width, height = size
     parts = dict(face.parts)
     for name, part in face.parts.items():
-        if part.role != "skin" or "mouth_cavity" in part.regions or len(part.faces) == 0:
+        if not photo_part(part):
             continue
         uv, uv_faces = cylinder_uv(part)
         uv_px = np.stack([uv[uv_faces, 0] * width, (1 - uv[uv_faces, 1]) * height], axis=2)
@@ -364,8 +375,7 @@ def photo_texture(face: FaceModel, pair: PhotoPair, front_image: Image.Image, si
         if remove_shading:
             # The shading is measured on skin only: where the head's own albedo is skin, not the
             # hair it paints on the scalp, the brows or the lips (a person's are there too).
-            luminance = fallback @ np.array([0.299, 0.587, 0.114])
-            skin = (luminance > 0.75 * np.median(luminance)).astype(float)
+            skin = albedo_skin(fallback)
             lights = [shading(rgb, n, weight * skin) for rgb, weight, n in views[:2]]
             lights += lights[1:]  # the mirror image (views[2]) shares the side photo's light
             views = [(unshaded(rgb, n, light, weight), weight, n) for (rgb, weight, n), light in zip(views, lights)]

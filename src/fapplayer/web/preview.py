@@ -14,7 +14,7 @@ browser moves the head itself while the point moves, and the next fit corrects i
   projections (`PhotoPair.front`, `.side`), differentiated numerically, so they hold for any
   camera the fit uses.
 - **Photo coordinates**: every vertex's pixel on each photo; the page textures the skin by them
-  as `fit.photos.photo_texture` samples its atlas (front weight n_z^2, side the rest, each
+  as `fit.texture.photo_texture` samples its atlas (front weight n_z^2, side the rest, each
   photo's face mask, the head's own albedo, matched in colour, where no photo sees it). Between
   vertices the page interpolates them linearly, which is exact for an orthographic pair.
 
@@ -32,17 +32,18 @@ import numpy as np
 
 from typing import TYPE_CHECKING
 
+from ..fit.texture import FALLBACK_WEIGHT, photo_part
+
 if TYPE_CHECKING:
     import scipy.sparse as sp
 
-    from ..face import FaceModel, FacePart
+    from ..face import FaceModel
     from ..fit.photos import PhotoFit
 
 MAGIC = b"FAPP"
 #: Roles the preview draws (the hidden helper surfaces and anything marked "other" stay out).
 SHOWN_ROLES = ("skin", "left_eye", "right_eye", "upper_teeth", "lower_teeth", "teeth", "tongue", "lash")
 STEP = 1e-3  # the numerical derivative's step, a share of the eye separation
-ALBEDO_WEIGHT = 0.05  # the head's own colour against a photo's full weight, as photo_texture blends them
 
 
 def pack(header: Mapping, arrays: Mapping[str, np.ndarray]) -> bytes:
@@ -101,12 +102,7 @@ class Topology:
 
     def packed(self) -> bytes:
         """The topology for the page (sent once)."""
-        return pack({"parts": self.parts, "vertices": self.n_vertices}, self.arrays)
-
-
-def photo_part(part: FacePart) -> bool:
-    """Whether the photos texture this part (skin but the mouth's inside), as photo_texture does."""
-    return part.role == "skin" and "mouth_cavity" not in part.regions and len(part.faces) > 0
+        return pack({"parts": self.parts, "vertices": self.n_vertices, "albedo_weight": FALLBACK_WEIGHT}, self.arrays)
 
 
 def topology(face: FaceModel) -> Topology:

@@ -7,7 +7,7 @@
 //   the page adds influence x move to the fitted vertices while the point moves. On release the
 //   points go to the server, which fits them again (identity and DFFD, fit/photos.py), and the
 //   page takes that fit when it comes: the approximation never stands for long.
-// - The skin is textured by projecting the photos onto it, weighted as fit.photos.photo_texture
+// - The skin is textured by projecting the photos onto it, weighted as fit.texture.photo_texture
 //   weighs its atlas (front n_z^2, side the rest, each photo's face mask, the head's own albedo in
 //   the photos' colour where neither sees it). Save writes the head textured by photo_texture itself.
 // - Each photo shows, besides its points, where the fitted head's point falls (a pink cross, a
@@ -365,6 +365,7 @@ uniform float photo;
 uniform float hasSide;
 uniform vec4 color;
 uniform vec3 gain;
+uniform float albedoWeight;
 uniform vec3 lightDirection;
 varying vec2 vFront;
 varying vec2 vSide;
@@ -387,8 +388,8 @@ void main() {
     f *= f;
     float wf = f * inside(vFront) * texture2D(frontMask, vFront).r;
     float ws = hasSide * (1.0 - f) * inside(vSide) * texture2D(sideMask, vSide).r;
-    colour = (wf * texture2D(frontMap, vFront).rgb + ws * texture2D(sideMap, vSide).rgb + 0.05 * gain * colour)
-      / (wf + ws + 0.05);
+    colour = (wf * texture2D(frontMap, vFront).rgb + ws * texture2D(sideMap, vSide).rgb + albedoWeight * gain * colour)
+      / (wf + ws + albedoWeight);
   }
   vec3 nv = normalize(vViewNormal);
   if (!gl_FrontFacing) nv = -nv;
@@ -519,7 +520,7 @@ class Preview {
         sideMap: { value: sideMap }, sideMask: { value: sideMask },
         ownMap: { value: null }, photo: { value: info.photo ? 1 : 0 }, hasSide: { value: photos.side ? 1 : 0 },
         color: { value: new THREE.Vector4(...info.color) }, gain: { value: this.gain },
-        lightDirection: { value: this.light },
+        albedoWeight: { value: header.albedo_weight }, lightDirection: { value: this.light },
       };
       if (info.texture && uv) {
         uniforms.ownMap.value = await loadTexture(info.texture);
