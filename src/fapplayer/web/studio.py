@@ -165,12 +165,10 @@ class Studio:
         from dataclasses import replace
 
         views = {}
-        for view, photo in self.photos.items():
-            found = photo.points
-            given = {k: np.asarray(uv, float) for k, uv in points.get(view, {}).items()}
-            kept = {k for k, uv in given.items() if k in found.points and np.allclose(found.points[k], uv, atol=0.005)}
-            confidence = {k: found.confidence.get(k, "given") if k in kept else "given" for k in given}
-            views[view] = replace(found, points=given, confidence=confidence)
+        for view in self.photos:
+            placed = self.photo_points(view, points.get(view, {}))
+            views[view] = replace(placed, confidence={k: "given" if c in (MOVED, ADDED) else c
+                                                      for k, c in placed.confidence.items()})
         return replace(self.found, front=views["front"], side=views.get("side"))
 
     @property
@@ -259,21 +257,20 @@ class Studio:
 
         fitted, seconds = self.fit(points)
         check_outputs(self.outputs.files())  # the folder may have changed since the page opened (before the texture)
-        photos = self.edited(points)
+        photos = self.found  # the pictures and silhouettes: the page's points change neither
+        placed = {view: self.photo_points(view, points.get(view, {})) for view in self.views}
         with self.work:
             start = time.perf_counter()
             textured = photo_texture(fitted.face, fitted.pair, photos.front_image, photos.side_image,
                                      front_mask=self.photos["front"].mask,  # the page's points move no mesh landmark
                                      side_mask=photos.side_silhouette)
-            paths = self.outputs.write(textured, {view: self.photo_points(view, points.get(view, {})).as_json()
-                                                  for view in self.outputs.points})
+            paths = self.outputs.write(textured, {view: placed[view].as_json() for view in self.outputs.points})
             written = [str(p) for p in paths]
             mesh = paths[0]
             self.saved_glb = mesh.read_bytes() if mesh.suffix.lower() == ".glb" else None
             self.saved_key = points_key(points)
             seconds += time.perf_counter() - start
-        moved = {v: sorted(k for k, c in self.photo_points(v, points.get(v, {})).confidence.items()
-                           if c in (MOVED, ADDED)) for v in self.views}
+        moved = {v: sorted(k for k, c in placed[v].confidence.items() if c in (MOVED, ADDED)) for v in self.views}
         result = {"written": written, "warnings": list(dict.fromkeys(fitted.warnings)), "moved": moved,
                   "measured": len(fitted.measured), "seconds": round(seconds, 2),
                   "glb": "saved.glb" if self.saved_glb is not None else None}
