@@ -98,9 +98,10 @@ class Rig:
 
 
 def _rim_anchors(face: FaceModel, names: list[str], slices: dict[str, slice], rest: np.ndarray,
-                 vertices: list[int], ids: list[str]) -> dict[str, int]:
-    """Each lining control beside its point -> the nearest vertex of the outer skin (not the cavity)."""
-    if not ids:
+                 rims: dict[str, int]) -> dict[str, int]:
+    """Each lining control beside its point (id -> its vertex) -> the nearest vertex of the outer
+    skin (not the cavity)."""
+    if not rims:
         return {}
     outer = ~_cavity_vertices(face, names, slices, weld_ids(rest))
     for name in names:
@@ -109,8 +110,7 @@ def _rim_anchors(face: FaceModel, names: list[str], slices: dict[str, slice], re
     candidates = np.flatnonzero(outer)
     if not len(candidates):
         return {}
-    near = [int(candidates[np.argmin(np.linalg.norm(rest[candidates] - rest[i], axis=1))]) for i in vertices]
-    return dict(zip(ids, near))
+    return {cid: int(candidates[np.argmin(np.linalg.norm(rest[candidates] - rest[i], axis=1))]) for cid, i in rims.items()}
 
 
 def _cavity_vertices(face: FaceModel, names: list[str], slices: dict[str, slice], weld: np.ndarray) -> np.ndarray:
@@ -340,7 +340,7 @@ def build_rig(face: FaceModel, eyes: dict[str, tuple[np.ndarray, float]], cache:
     rig = Rig(names, slices, rest, tuple(control_ids), control_of, controls, second, second_region, regions,
               derived, control_vertex, gains, warnings=rig_warnings, margins=margins,
               opening_gains={c: opening_gain(g) for c, g in gains.items() if c.split(MARGIN_MARK)[0] in LID_ROOTS},
-              rim_anchors=_rim_anchors(face, names, slices, rest, [control_vertex[c] for c in sorted(beside)], sorted(beside)))
+              rim_anchors=_rim_anchors(face, names, slices, rest, {c: control_vertex[c] for c in sorted(beside)}))
     bands = _blend_bands(rest, regions, control_vertex, region_sources, taken, scale)
     rig.deformer = dffd.Deformer.build(rest, controls, second, lattice, second_groups=second_groups,
                                        vertex_groups=vertex_groups, blend_bands=bands, cache=cache)
