@@ -4,8 +4,12 @@ identities (100 modes, w ~ N(0, 1)), and real front photos.
     PYTHONPATH=src python benchmarks/bench_fit_photos.py [--identities 8] [--out DIR] [--photo FILE ...]
 
 Needs the photos extra (ai-edge-litert). Prints:
-1. RENDERS: per identity (seeds 1000 on), the whole-head RMS (cm, all 26,719 vertices, after the
-   best similarity to the truth: a photo cannot tell a head's size) against the true shape of
+Both run `fapplayer fit`'s own pipeline (fit.personalise: `find_points` on the photos, then
+`personalise`), so the figures are the command's.
+
+1. RENDERS: per identity (seeds 1000 on), the whole-head RMS (cm, all 27,314 vertices of every
+   part, after the best similarity to the truth: a photo cannot tell a head's size) against the
+   true shape of
    - front + side: what `fapplayer fit --front F --side S --head-outline` does (the renders
      show the whole head: a bald head on a plain background), identity + DFFD;
    - face only: the same photos, the side outline's face profile only (the default: hair hides
@@ -16,14 +20,14 @@ Needs the photos extra (ai-edge-litert). Prints:
    - the neutral head itself;
    and the largest change of shape (fit.shape_change) a skin triangle takes from DFFD in them.
    The points are found on the renders by the detector (landmarks.py, profile.py), the
-   outlines cut from them (profile.silhouette); the camera's focal length is the renderer's (a
-   photo's EXIF gives it the same way).
+   outlines cut from them (profile.silhouette); the camera's focal length is the renderer's,
+   given as `fit` takes it from a photo's EXIF.
 2. REAL PHOTOS (front only: skimage's astronaut, and Debian facedetect's grace_hopper_512x512.jpg
-   when found or given): the head fitted to the front photo, textured from it, RENDERED with
-   the photo's camera; the face mesh run again on that render finds the eye corners, nose tip
-   and mouth corners, and their distance from the photo's own, as a share of the eye distance
-   (outer corners), is printed. Pictures (photo, render, the two blended with both sets of
-   points) go to --out.
+   when found or given, read as `fit` reads them): the head fitted to the front photo and
+   textured from it, RENDERED with the photo's camera; the face mesh run again on that render
+   finds the eye corners, nose tip and mouth corners, and their distance from the photo's own,
+   as a share of the eye distance (outer corners), is printed. Pictures (photo, render, the two
+   blended with both sets of points) go to --out.
 """
 from __future__ import annotations
 
@@ -42,10 +46,7 @@ from PIL import Image, ImageDraw  # noqa: E402
 
 from fapplayer.fit import ict_identity_modes_100, similarity  # noqa: E402
 from fapplayer.fit.landmarks import front_points  # noqa: E402
-from fapplayer.fit.cameras import Camera, photo_camera  # noqa: E402
-from fapplayer.fit.photos import fit_photos  # noqa: E402
-from fapplayer.fit.profile import side_points, silhouette  # noqa: E402
-from fapplayer.fit.texture import hull_mask, photo_texture  # noqa: E402
+from fapplayer.fit.personalise import find_points, personalise, read_photo  # noqa: E402
 from fapplayer.heads import default_face  # noqa: E402
 from fapplayer.render import Renderer  # noqa: E402
 from fapplayer.render.camera import FIELD_OF_VIEW, project  # noqa: E402
@@ -74,8 +75,7 @@ def render(face, view: str, camera=None, size=SIZE):
 def synthetic(args, head, modes, out: Path) -> None:
     print("== RENDERS: front + profile of random identities, 100 modes, w ~ N(0, 1); whole-head RMS cm")
     print("  seed   front+side   face-only   dffd-only   front-only   neutral   shape   t_fit s")
-    focal = SIZE[1] / 2 / math.tan(FIELD_OF_VIEW / 2)
-    camera = Camera(focal, (SIZE[0] / 2, SIZE[1] / 2))
+    focal = SIZE[1] / 2 / math.tan(FIELD_OF_VIEW / 2)  # the renderer's lens, centred
     rows = []
     for seed in range(args.identities):
         w = np.random.default_rng(1000 + seed).standard_normal(100)
@@ -83,17 +83,13 @@ def synthetic(args, head, modes, out: Path) -> None:
         front_image, side_image = render(truth, "front"), render(truth, "profile")
         front_image.save(out / f"identity{seed}_front.png")
         side_image.save(out / f"identity{seed}_side.png")
-        front, _ = front_points(front_image)
-        side, _ = side_points(side_image)
-        outlines = dict(front_silhouette=silhouette(front_image), side_silhouette=silhouette(side_image),
-                        front_camera=camera, side_camera=camera)
+        photos = find_points(front_image, side_image, focal=focal)
         t0 = time.perf_counter()
-        both = fit_photos(head, front, side, modes=modes, head_outline=True, **outlines)
+        both = personalise(photos, modes=modes, head_outline=True, texture=False).fit
         t1 = time.perf_counter()
-        face = fit_photos(head, front, side, modes=modes, **outlines)
-        plain = fit_photos(head, front, side, head_outline=True, **outlines)
-        alone = fit_photos(head, front, None, modes=modes, head_outline=True, front_camera=camera,
-                           front_silhouette=outlines["front_silhouette"])
+        face = personalise(photos, modes=modes, texture=False).fit
+        plain = personalise(photos, identity=False, head_outline=True, texture=False).fit
+        alone = personalise(find_points(front_image, focal=focal), modes=modes, head_outline=True, texture=False).fit
         fits = (both, face, plain, alone)
         row = [rms(f.face, truth) for f in fits] + [rms(head, truth), max(f.fit.shape_change for f in fits)]
         rows.append(row)
@@ -113,21 +109,18 @@ def mark(draw, points, colour, r=3):
         draw.ellipse((u - r, v - r, u + r, v + r), outline=colour, width=1)
 
 
-def real(args, head, modes, out: Path) -> None:
+def real(args, modes, out: Path) -> None:
     from skimage import data
 
     photos = {"astronaut": Image.fromarray(data.astronaut())}
     for path in (*GRACE, *args.photo):
         if Path(path).exists() and Path(path).stem not in photos:
-            photos[Path(path).stem] = Image.open(path).convert("RGB")
+            photos[Path(path).stem] = read_photo(path)
     print("== REAL PHOTOS: the fitted head rendered with the photo's camera; points found on the render "
           "against the photo's, share of the eye distance")
     for name, image in photos.items():
-        found, mesh = front_points(image)
-        camera = photo_camera(image)
-        fitted = fit_photos(head, found, None, modes=modes, front_camera=camera)
-        textured = photo_texture(fitted.face, fitted.pair, image, None,
-                                 front_mask=hull_mask(found.mesh, image.size[::-1]))
+        person = personalise(find_points(image), modes=modes)
+        found, camera, fitted, textured = person.photos.front, person.photos.front_camera, person.fit, person.face
         pose = fitted.pair.front_camera_pose(image.size[1])
         shown = {}
         for look, face in (("albedo", fitted.face), ("photo", textured)):
@@ -168,7 +161,7 @@ def main() -> None:
     if not args.skip_synthetic:
         synthetic(args, head, modes, out)
     if not args.skip_real:
-        real(args, head, modes, out)
+        real(args, modes, out)
     print(f"pictures in {out}")
 
 
