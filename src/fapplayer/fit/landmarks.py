@@ -249,7 +249,7 @@ def calibration() -> dict[str, dict[str, np.ndarray]]:
 
 def face_frame(points: dict[str, np.ndarray]):
     """Photo pixels -> the front face's frame: origin between the pupils, x along the eye line,
-    y down, unit the pupils' distance (the inverse is `face_frame_inverse`)."""
+    y down, unit the pupils' distance."""
     origin, x_axis, unit = _eye_axes(points)
     y_axis = np.array([-x_axis[1], x_axis[0]])
     return lambda uv: np.array([(np.asarray(uv) - origin) @ x_axis, (np.asarray(uv) - origin) @ y_axis]) / unit
@@ -262,9 +262,11 @@ def _eye_axes(points):
     return (left + right) / 2, d / unit, unit
 
 
-def apply_offsets(points: dict[str, np.ndarray], offsets: dict[str, np.ndarray], origin, x_axis, unit) -> None:
-    """Subtract calibration offsets (face-frame units, x along x_axis, y 90 degrees clockwise of it), in place."""
-    y_axis = np.array([-x_axis[1], x_axis[0]])
+def apply_offsets(points: dict[str, np.ndarray], offsets: dict[str, np.ndarray], origin, x_axis, unit,
+                  y_axis=None) -> None:
+    """Subtract calibration offsets (in `unit`s along x_axis and y_axis, by default 90 degrees
+    clockwise of x), in place."""
+    y_axis = np.array([-x_axis[1], x_axis[0]]) if y_axis is None else np.asarray(y_axis, float)
     for k, (dx, dy) in offsets.items():
         if k in points:
             points[k] = points[k] - unit * (dx * x_axis + dy * y_axis)

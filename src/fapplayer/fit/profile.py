@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import FaceFormatError
-from .landmarks import PhotoPoints, calibration
+from .landmarks import PhotoPoints, apply_offsets, calibration
 
 #: Bumps and hollows smaller than this share of the head's depth are noise.
 PROMINENCE = 0.004
@@ -152,9 +152,9 @@ def side_points(image, path=None, *, calibrated: bool = True, mask: np.ndarray |
     confidence["11.4"] = "C"
     if table and "8.2" in points:
         origin, x_axis, unit = _profile_axes(points, facing)
-        for k, (dx, dy) in table.items():
-            if k in points and k != "9.3":
-                points[k] = points[k] - unit * np.array([dx * x_axis[0], dy])
+        # x along the face's facing, y down the photo whichever way the face looks
+        down = np.array([0.0, 1.0])
+        apply_offsets(points, {k: d for k, d in table.items() if k != "9.3"}, origin, x_axis, unit, down)
         if "9.3" in table:  # the origin's own offset moves it last
-            points["9.3"] = points["9.3"] - unit * np.array([table["9.3"][0] * x_axis[0], table["9.3"][1]])
+            apply_offsets(points, {"9.3": table["9.3"]}, origin, x_axis, unit, down)
     return PhotoPoints(points, confidence, {}, 1.0, 0.0, warnings, facing=facing), facing
