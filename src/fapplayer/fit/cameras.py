@@ -70,6 +70,54 @@ def photo_camera(image: Image.Image, focal: float | None = None) -> Camera:
 
 
 @dataclass(frozen=True)
+class PixelViews:
+    """Where pixel-space points q = (u, -v, depth) fall on the two photos: the cameras, the side
+    photo's view of pixel space (sideview.SideView) and the planes through the head's centre
+    each camera's depth is taken from (q_z = depth for the front, q_x = across for the side)."""
+
+    front_camera: Camera
+    side_camera: Camera | None = None
+    view: object | None = None
+    depth: float = 0.0
+    across: float = 0.0
+
+    def front(self, q: np.ndarray) -> np.ndarray:
+        """(n, 2) pixel (u, v) on the front photo of pixel-space points (n, 3)."""
+        q = np.asarray(q, float).reshape(-1, 3)
+        return self.front_camera.perspective(np.stack([q[:, 0], -q[:, 1]], axis=1), q[:, 2] - self.depth)
+
+    def side(self, q: np.ndarray) -> np.ndarray:
+        """(n, 2) pixel (u, v) on the side photo of pixel-space points (n, 3) (there must be a view)."""
+        q = np.asarray(q, float).reshape(-1, 3)
+        flat = self.view.pixels(q)
+        if self.side_camera is None:
+            return flat
+        return self.side_camera.perspective(flat, -self.view.sign * self.view.a * (q[:, 0] - self.across))
+
+    def front_eye(self, height: int | None = None) -> np.ndarray:
+        """(3,) the front camera's centre in pixel space (an orthographic one 1000 `height`s away,
+        or 1000 pixels without a height)."""
+        focal = self.front_camera.focal or 1000.0 * (height or 1)
+        cu, cv = self.front_camera.centre
+        return np.array([cu, -cv, self.depth + focal])
+
+    def side_axes(self) -> np.ndarray:
+        """(3, 3) the side camera's right, up and back (towards it) in pixel space, as columns."""
+        view = self.view
+        right = np.array([0.0, 0.0, view.sign]) * np.cos(view.theta) + np.array([0.0, 1.0, 0.0]) * np.sin(view.theta)
+        up = np.array([0.0, 1.0, 0.0]) * np.cos(view.theta) - np.array([0.0, 0.0, view.sign]) * np.sin(view.theta)
+        return np.stack([right, up, np.cross(right, up)], axis=1)
+
+    def side_eye(self, height: int | None = None) -> np.ndarray:
+        """(3,) the side camera's centre in pixel space (an orthographic one 1000 `height`s away,
+        or 1000 pixels without a height)."""
+        camera = self.side_camera or Camera(None, (0.0, 0.0))
+        focal = camera.focal or 1000.0 * (height or 1)
+        m0 = self.view.back(np.asarray(camera.centre, float)[None])[0]
+        return np.array([self.across, -m0[1], self.view.sign * m0[0]]) + self.side_axes()[:, 2] * focal / self.view.a
+
+
+@dataclass(frozen=True)
 class PhotoPair:
     """How face-frame points project into the two photos (pixels, origin top-left, v down)."""
 
@@ -86,45 +134,38 @@ class PhotoPair:
         """Face-frame points (n, 3) in pixel space q = (u, -v, depth), orthographic."""
         return (np.asarray(points, float).reshape(-1, 3) - self.translation) @ self.rotation / self.scale
 
+    @property
+    def views(self) -> PixelViews:
+        """How pixel space projects into the two photos."""
+        return PixelViews(self.front_camera, self.side_camera, self.view, self.depth, self.across)
+
     def front(self, points: np.ndarray) -> np.ndarray:
         """(n, 2) pixel (u, v) of face-frame points on the front photo."""
-        q = self.pixel_space(points)
-        return self.front_camera.perspective(np.stack([q[:, 0], -q[:, 1]], axis=1), q[:, 2] - self.depth)
+        return self.views.front(self.pixel_space(points))
 
     def side(self, points: np.ndarray) -> np.ndarray:
         """(n, 2) pixel (u, v) of face-frame points on the side photo (there must be one)."""
-        q = self.pixel_space(points)
-        flat = self.view.pixels(q)
-        depth = -self.view.sign * self.view.a * (q[:, 0] - self.across)
-        return flat if self.side_camera is None else self.side_camera.perspective(flat, depth)
+        return self.views.side(self.pixel_space(points))
 
     def front_camera_pose(self, height: int) -> tuple[np.ndarray, float]:
         """(pose (4, 4) in the face frame, vertical field of view in radians) of the front photo's
         camera, for a picture `height` pixels high: a render with it lies over the photo (an
         orthographic camera is taken as one 1000 photo heights away)."""
         focal = self.front_camera.focal or 1000.0 * height
-        cu, cv = self.front_camera.centre
         pose = np.eye(4)
         pose[:3, :3] = self.rotation
-        pose[:3, 3] = self.scale * self.rotation @ np.array([cu, -cv, self.depth + focal]) + self.translation
+        pose[:3, 3] = self.scale * self.rotation @ self.views.front_eye(height) + self.translation
         return pose, 2.0 * float(np.arctan(height / 2.0 / focal))
 
     def side_camera_pose(self, height: int) -> tuple[np.ndarray, float]:
         """(pose (4, 4) in the face frame, vertical field of view in radians) of the side photo's
         camera, for a picture `height` pixels high (an orthographic one 1000 heights away)."""
-        camera = self.side_camera or Camera(None, (0.0, 0.0))
-        focal = camera.focal or 1000.0 * height
-        view = self.view
-        m0 = view.back(np.asarray(camera.centre, float)[None])[0]
-        sign = view.sign
-        # camera axes in pixel space: right = the side photo's u, up = its -v, back = towards the camera
-        right = np.array([0.0, 0.0, sign]) * np.cos(view.theta) + np.array([0.0, 1.0, 0.0]) * np.sin(view.theta)
-        up = np.array([0.0, 1.0, 0.0]) * np.cos(view.theta) - np.array([0.0, 0.0, sign]) * np.sin(view.theta)
-        back = np.cross(right, up)
-        eye = np.array([self.across, -m0[1], sign * m0[0]]) + back * focal / view.a
+        focal = (self.side_camera.focal if self.side_camera else None) or 1000.0 * height
+        views = self.views
         pose = np.eye(4)
-        pose[:3, :3] = self.rotation @ np.stack([right, up, back], axis=1)
-        pose[:3, 3] = self.scale * self.rotation @ eye + self.translation
+        # the camera's axes in pixel space: right = the side photo's u, up = its -v, back = towards the camera
+        pose[:3, :3] = self.rotation @ views.side_axes()
+        pose[:3, 3] = self.scale * self.rotation @ views.side_eye(height) + self.translation
         return pose, 2.0 * float(np.arctan(height / 2.0 / focal))
 
     def front_view(self) -> np.ndarray:

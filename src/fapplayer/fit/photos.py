@@ -32,7 +32,7 @@ import numpy as np
 
 from ..errors import MissingFeaturePointsError
 from ..face.model import FaceModel
-from .cameras import Camera, PhotoPair, photo_camera
+from .cameras import Camera, PhotoPair, PixelViews, photo_camera
 from .landmarks import MESH_POINTS
 from .outline import Outline, near_cut, profile_region, rim_outline
 from .surface import SurfacePoints
@@ -177,34 +177,36 @@ class _Measured:
         w, s, rot, t = state
         return s * (self.centre_rest + self.centre_modes @ w) @ rot.T + t
 
-    def side_pixels(self, q, view, centre) -> np.ndarray:
-        return self.side_camera.perspective(view.pixels(q), -self.sign * view.a * (q[:, 0] - centre[0]))
+    @staticmethod
+    def posed(state, rest: np.ndarray, basis: np.ndarray) -> np.ndarray:
+        """Points (rest + basis w) under a solution, in pixel space."""
+        w, s, rot, t = state
+        return s * (rest + basis @ w) @ rot.T + t
+
+    def views(self, view, centre) -> PixelViews:
+        """The photos' projections of pixel space with the head's centre at `centre` (pixel space)."""
+        return PixelViews(self.front_camera, self.side_camera, view, float(centre[2]), float(centre[0]))
 
     def side_rim(self, sq, view, centre, s) -> np.ndarray:
         """The skin's vertices on the side photo's outline (orthographic until the view is known)."""
         away = np.tile(-self.sign * X, (len(sq), 1))
         if view is None:
             return rim_outline(self.skin, sq, away, sq[:, [2, 1]], self.side_allowed, max(RIM_CELL * self.es * s, 1.0))
-        to_camera = away
-        if self.side_camera.focal is not None:
-            m0 = view.back(np.asarray(self.side_camera.centre, float)[None])[0]
-            eye = np.array([centre[0] - self.sign * self.side_camera.focal / view.a, -m0[1], self.sign * m0[0]])
-            to_camera = eye - sq
-        return rim_outline(self.skin, sq, to_camera, self.side_pixels(sq, view, centre), self.side_allowed,
+        views = self.views(view, centre)
+        to_camera = away if self.side_camera.focal is None else views.side_eye() - sq
+        return rim_outline(self.skin, sq, to_camera, views.side(sq), self.side_allowed,
                            max(RIM_CELL * self.es * s * view.a, 1.0))
 
     def front_rim(self, sq, centre, s) -> np.ndarray:
         """The skin's vertices on the front photo's outline."""
-        pixels = self.front_camera.perspective(np.stack([sq[:, 0], -sq[:, 1]], axis=1), sq[:, 2] - centre[2])
-        to_camera = np.tile(Z, (len(sq), 1))
-        if self.front_camera.focal is not None:
-            cu, cv = self.front_camera.centre
-            to_camera = np.array([cu, -cv, centre[2] + self.front_camera.focal]) - sq
-        return rim_outline(self.skin, sq, to_camera, pixels, self.front_allowed, max(RIM_CELL * self.es * s, 1.0))
+        views = self.views(None, centre)
+        to_camera = np.tile(Z, (len(sq), 1)) if self.front_camera.focal is None else views.front_eye() - sq
+        return rim_outline(self.skin, sq, to_camera, views.front(sq), self.front_allowed, max(RIM_CELL * self.es * s, 1.0))
 
     # -- rows
-    def front_rows(self, q, depth, contour_rows, s) -> tuple[list, list, list]:
+    def front_rows(self, q, centre, contour_rows, s) -> tuple[list, list, list]:
         """The front photo's feature points and mesh (x and y) and its outline (along the normal)."""
+        depth = q[:, 2] - centre[2]
         point, direction, value = [], [], []
         for k, uv in self.front.items():
             if k in self.index:
@@ -219,8 +221,7 @@ class _Measured:
             direction += [X] * self.n_mesh + [Y] * self.n_mesh
             value += list(flat[:, 0]) + list(-flat[:, 1])
         if len(contour_rows):
-            seen = self.front_camera.perspective(np.stack([q[contour_rows, 0], -q[contour_rows, 1]], axis=1),
-                                                 depth[contour_rows])
+            seen = self.views(None, centre).front(q[contour_rows])
             distance, normal, inside = self.front_outline.at(seen)
             ok = inside & (np.abs(distance) < OUTLINE_REACH * self.es * s)
             goal = self.front_camera.orthographic(seen - distance[:, None] * normal, depth[contour_rows])
@@ -235,8 +236,8 @@ class _Measured:
         match from the nose tip, or the side points' similarity."""
         from .sideview import SideView, refine, register
 
-        w, s, rot, t = state
-        q = s * (self.rest + self.basis @ w) @ rot.T + t
+        s = state[1]
+        q = self.posed(state, self.rest, self.basis)
         fp_rows = np.array([self.index[k] for k in self.side_ids], np.int64)
         probe = SideView(1.0, 0.0, np.zeros(2), self.sign)
         if self.side_outline is not None and "9.3" in self.index and "9.3" in self.side:
@@ -251,11 +252,12 @@ class _Measured:
                          named_px=self.side_px, named_weight=weight, rounds=3)
         return view
 
-    def side_rows(self, q, across, curve, curve_rows, view, s):
+    def side_rows(self, q, centre, curve, curve_rows, view, s):
         """The side photo's rows (sideview pixels): its feature points (u and v), then the outline;
         and the outline's matches, vertex -> (normal, matched pixel)."""
         from .identity import SideRows
 
+        across = -self.sign * (q[:, 0] - centre[0])
         fp_rows = np.array([self.index[k] for k in self.side_ids], np.int64)
         point, normal_rows, value = [], [], []
         flat = self.side_camera.orthographic(self.side_px, view.a * across[fp_rows])
@@ -265,7 +267,7 @@ class _Measured:
             value += [flat[j, 0], flat[j, 1]]
         matched = {}
         if len(curve):
-            seen = self.side_camera.perspective(view.pixels(q[curve_rows]), view.a * across[curve_rows])
+            seen = self.views(view, centre).side(q[curve_rows])
             distance, normal, inside = self.side_outline.at(seen)
             ok = inside & (np.abs(distance) < OUTLINE_REACH * self.es * s * view.a)
             goal = self.side_camera.orthographic(seen - distance[:, None] * normal, view.a * across[curve_rows])
@@ -301,14 +303,12 @@ class _Measured:
             basis = np.concatenate([self.basis, self.vertex_modes(extra)]) if len(extra) else self.basis
             noise = np.concatenate([self.noise, np.full(len(extra), OUTLINE_NOISE)])
             curve_rows = self.n_fixed + np.arange(len(curve))
-            q = np.zeros_like(rest) if state is None else state[1] * (rest + basis @ state[0]) @ state[2].T + state[3]
+            q = np.zeros_like(rest) if state is None else self.posed(state, rest, basis)
             s = 1.0 if state is None else state[1]
-            point, direction, value = self.front_rows(q, q[:, 2] - centre[2], self.n_fixed + len(curve)
-                                                      + np.arange(len(contour)), s)
+            point, direction, value = self.front_rows(q, centre, self.n_fixed + len(curve) + np.arange(len(contour)), s)
             side_rows = None
             if view is not None:
-                side_rows, self.matched = self.side_rows(q, -self.sign * (q[:, 0] - centre[0]), curve, curve_rows,
-                                                         view, s)
+                side_rows, self.matched = self.side_rows(q, centre, curve, curve_rows, view, s)
             solution = solve_rows(rest, basis, np.array(point), np.array(direction), np.array(value), sigma0,
                                   noise_scale=noise, start=state, side=side_rows)
             w, s, rot, t, rho = solution[:5]
@@ -351,8 +351,8 @@ class _Measured:
         """(targets, measured, where each came from) for DFFD, in pixel space (module docstring)."""
         from scipy.spatial import cKDTree
 
-        w, s, rot, t = state
-        q = s * (self.rest + self.basis @ w) @ rot.T + t
+        s = state[1]
+        q = self.posed(state, self.rest, self.basis)
         centre = self.centre_at(state)
         rim = cKDTree(self.skin_at(state)[curve]) if len(curve) else None
         targets, measured, where = {}, {}, {}
@@ -376,7 +376,7 @@ class _Measured:
             if mask[2]:
                 source.append("side")
             if not mask[2] and i is not None and rim is not None and rim.query(q[i])[0] < 0.05 * self.es * s:
-                seen = self.side_pixels(q[[i]], view, centre)
+                seen = self.views(view, centre).side(q[[i]])
                 distance, normal, inside = self.side_outline.at(seen)
                 if inside[0] and abs(normal[0, 0]) > 0.7 and abs(distance[0]) < OUTLINE_REACH * self.es * s * view.a:
                     across = view.a * np.array([-self.sign * (q[i, 0] - centre[0])])
