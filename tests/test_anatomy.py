@@ -187,7 +187,7 @@ def test_lashes_follow_the_lids():
 
 
 def test_lashes_tip_with_their_lid_round_the_eyeball():
-    from fapplayer.animate.anatomy import ride_lid
+    from fapplayer.animate.kernels import ride_lid
 
     anim = animator("ict")
     lash = anim.face.parts["l_lashes"].vertices
@@ -199,7 +199,9 @@ def test_lashes_tip_with_their_lid_round_the_eyeball():
     anchor = margins[cKDTree(anim.rig.rest[margins]).query(lash)[1]]
     anchor_rest, offset, centre = anim.rig.rest[anchor], lash - anim.rig.rest[anchor], anim.eyes["l"][0]
     # An unmoved lid vertex leaves its lashes where they are (a neutral pose is bit-exact apart).
-    np.testing.assert_allclose(ride_lid(anchor_rest, anchor_rest, offset, centre, np.empty_like(lash)), lash, atol=1e-12)
+    out = np.empty_like(lash)
+    ride_lid(anim.rig.rest.copy(), anchor, anchor_rest, offset, lash, centre, out)
+    np.testing.assert_array_equal(out, lash)
     pose = anim.pose(values(f19=1024))
     now, skin_now = pose.parts["l_lashes"], skin(anim, pose)
     # Each lash vertex keeps its distance from the lid vertex it grows from...

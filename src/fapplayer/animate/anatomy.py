@@ -349,22 +349,3 @@ def lid_slide(rest: np.ndarray, idx: np.ndarray, centre: np.ndarray, radius: flo
     height = np.clip(np.abs(rel[:, 1]), 0.0, rho * np.sqrt(1.0 - min_depth ** 2))
     depth = np.sqrt(rho * rho - height * height)
     return idx, share, rho, depth
-
-
-def ride_lid(anchor_now: np.ndarray, anchor_rest: np.ndarray, offset: np.ndarray, centre: np.ndarray,
-             out: np.ndarray) -> np.ndarray:
-    """Lash vertices into `out` (n, 3): each its anchor's position now plus its rest `offset`
-    from it turned about the eyeball's horizontal axis (through `centre`, along x) by the angle
-    the anchor went round that axis (module docstring)."""
-    a = anchor_rest[:, 1:] - centre[1:]
-    b = anchor_now[:, 1:] - centre[1:]
-    dot = a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1]
-    cross = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
-    norm = np.hypot(dot, cross)  # |a| |b| in the plane across the axis
-    ok = norm > 1e-12
-    cos = np.divide(dot, norm, out=np.ones_like(norm), where=ok)
-    sin = np.divide(cross, norm, out=np.zeros_like(norm), where=ok)
-    out[:, 0] = anchor_now[:, 0] + offset[:, 0]
-    out[:, 1] = anchor_now[:, 1] + cos * offset[:, 1] - sin * offset[:, 2]
-    out[:, 2] = anchor_now[:, 2] + sin * offset[:, 1] + cos * offset[:, 2]
-    return out

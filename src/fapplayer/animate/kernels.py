@@ -62,3 +62,28 @@ def out_of_ball(buf, idx, keep, centre):
             depth = np.sqrt(rest) if rest > 0.0 else 0.0
             if depth > dz:
                 buf[k, 2] = centre[2] + depth
+
+
+@njit(cache=True, nogil=True)
+def ride_lid(buf, anchor, anchor_rest, offset, neutral, centre, out):
+    """Lash vertices into `out` (n, 3): each rides the buffer vertex anchor[i], at its rest
+    `offset` from it turned about the eyeball's horizontal axis (through `centre`, along x) by
+    the angle the anchor went round that axis; a lash whose anchor has not moved stays at its
+    `neutral` place, bit-exact."""
+    for i in range(anchor.shape[0]):
+        k = anchor[i]
+        x, y, z = buf[k, 0], buf[k, 1], buf[k, 2]
+        if x == anchor_rest[i, 0] and y == anchor_rest[i, 1] and z == anchor_rest[i, 2]:
+            out[i, 0], out[i, 1], out[i, 2] = neutral[i, 0], neutral[i, 1], neutral[i, 2]
+            continue
+        ay, az = anchor_rest[i, 1] - centre[1], anchor_rest[i, 2] - centre[2]
+        by, bz = y - centre[1], z - centre[2]
+        dot = ay * by + az * bz
+        cross = ay * bz - az * by
+        norm = np.sqrt(dot * dot + cross * cross)  # |a| |b| in the plane across the axis
+        c, s = 1.0, 0.0
+        if norm > 1e-12:
+            c, s = dot / norm, cross / norm
+        out[i, 0] = x + offset[i, 0]
+        out[i, 1] = y + c * offset[i, 1] - s * offset[i, 2]
+        out[i, 2] = z + s * offset[i, 1] + c * offset[i, 2]

@@ -1,6 +1,6 @@
 """Eyelashes: each lash vertex rides the deformed skin vertex nearest it (where its strip grows),
 on a lid margin if the rig found them, else in a lid region, and turns with that vertex round
-its eyeball (anatomy.ride_lid), so that lashes tip with their lid."""
+its eyeball (kernels.ride_lid), so that lashes tip with their lid."""
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..face import FaceModel
-from .anatomy import ride_lid
+from . import kernels
 from .rig import Rig
 
 
@@ -51,9 +51,8 @@ class Lashes:
     def ride(self, buffer: np.ndarray) -> None:
         """Place every lash for the lid vertices now in `buffer`."""
         for s in self.strips:
-            now = buffer[s.anchor]
-            if s.centre is None or np.array_equal(now, s.anchor_rest):
-                np.add(s.neutral, now, out=s.out)  # at rest, bit-exact
+            if s.centre is None:  # no eyeball to turn round: the lashes go as their anchors go
+                np.add(s.neutral, buffer[s.anchor], out=s.out)
                 np.subtract(s.out, s.anchor_rest, out=s.out)
             else:
-                ride_lid(now, s.anchor_rest, s.offset, s.centre, s.out)
+                kernels.ride_lid(buffer, s.anchor, s.anchor_rest, s.offset, s.neutral, s.centre, s.out)
