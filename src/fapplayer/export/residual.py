@@ -170,18 +170,29 @@ class _Closer:
         meshes = len(np.unique(self.part_of[vertices]))
         return VERTEX_BYTES * len(vertices) + meshes * (KEY_BYTES * self.keys + MESH_BYTES)
 
-    def keyed_cost(self, rows: sp.csr_matrix) -> int:
-        """Bytes the keyed targets of miss rows `rows` would add (identical rows share one)."""
+    def keyed(self, rows: sp.csr_matrix) -> list[tuple[int, np.ndarray, np.ndarray, np.ndarray]]:
+        """What keying miss rows `rows` makes: for each row over the bound less the slack, (row,
+        its vertices missed by more than the floor, their columns, the row's values there)."""
         rows.sort_indices()
         norms = self.vertex_norms(rows)
-        cost, seen = 0, set()
-        for i in range(rows.shape[0]):
+        worst = norms.max(axis=1).toarray().ravel() if norms.shape[1] else np.zeros(norms.shape[0])
+        out = []
+        for i in np.flatnonzero(worst > self.limit):
             lo, hi = norms.indptr[i], norms.indptr[i + 1]
-            vertices = norms.indices[lo:hi][norms.data[lo:hi] > self.floor]
-            if not len(vertices):
-                continue
-            key = rows.indices[rows.indptr[i]:rows.indptr[i + 1]].tobytes() + \
-                rows.data[rows.indptr[i]:rows.indptr[i + 1]].tobytes()
+            vertices = np.sort(norms.indices[lo:hi][norms.data[lo:hi] > self.floor])
+            cols = (3 * vertices[:, None] + np.arange(3)).ravel()
+            held = rows.indices[rows.indptr[i]:rows.indptr[i + 1]]
+            kept = np.isin(held // 3, vertices)
+            values = np.zeros(len(cols))
+            values[np.searchsorted(cols, held[kept])] = rows.data[rows.indptr[i]:rows.indptr[i + 1]][kept]
+            out.append((int(i), vertices, cols, values))
+        return out
+
+    def keyed_cost(self, rows: sp.csr_matrix) -> int:
+        """Bytes the keyed targets of miss rows `rows` would add (rows that miss alike share one)."""
+        cost, seen = 0, set()
+        for _, vertices, cols, values in self.keyed(rows):
+            key = cols.tobytes() + values.tobytes()
             if key not in seen:
                 seen.add(key)
                 cost += self.target_cost(vertices)
@@ -253,15 +264,10 @@ class _Closer:
         """A keyed target for every frame still over the bound (one for frames that miss alike)."""
         over = self.over()
         self.touched[over] = True
-        rows = self.misses[over]
-        norms = self.vertex_norms(rows)
         found: dict[bytes, int] = {}
         keyed_rows, keyed_cols, keyed_values = [], [], []
-        for i, f in enumerate(over):
-            lo, hi = norms.indptr[i], norms.indptr[i + 1]
-            vertices = norms.indices[lo:hi][norms.data[lo:hi] > self.floor]
-            cols = (3 * np.sort(vertices)[:, None] + np.arange(3)).ravel()
-            values = rows[i].toarray().ravel()[cols]
+        for i, _, cols, values in self.keyed(self.misses[over]):
+            f = over[i]
             key = cols.tobytes() + values.tobytes()
             if key in found:
                 k = found[key]
