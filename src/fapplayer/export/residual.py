@@ -258,7 +258,7 @@ class _Closer:
             weights[over] = a
             self.add(column, Target(0, 0.0, "residual", 0.0, f"shared {self.n_shared + 1}"), weights=weights)
             self.n_shared += 1
-            over = self.over()
+            over = over[self.worst(left) > self.limit]  # only the rows in `over` changed: they are `left` now
 
     def key(self) -> None:
         """A keyed target for every frame still over the bound (one for frames that miss alike)."""
