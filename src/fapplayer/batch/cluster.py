@@ -194,5 +194,4 @@ def _write_back(path: Path, data: bytes) -> None:
     """A video that came back from a worker, written atomically into OUTDIR."""
     from ..files import write_bytes
 
-    path.parent.mkdir(parents=True, exist_ok=True)
-    write_bytes(path, data)
+    write_bytes(path, data)  # it makes the folders it needs, and removes them if the write fails

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from ...errors import FaceFormatError, OutputError, read_input
-from ...files import check_outputs, one_commit, write_bytes
+from ...files import check_outputs, one_commit, same_file, write_bytes
 from .fdpjson import write_fdp_json
 from ..model import FaceModel
 
@@ -124,8 +124,8 @@ def _check_fdp_owner(fdp_path: Path, mesh_path: Path) -> None:
         return  # not one of ours: the check of the outputs already allows replacing it
     if not isinstance(owner, str):
         return
-    other = (fdp_path.parent / owner).resolve()
-    if other != mesh_path.resolve() and other.is_file():
+    other = fdp_path.parent / owner
+    if not same_file(other, mesh_path) and other.is_file():
         raise OutputError(f"holds the feature points of {owner}, which is still there and would no longer load: "
                           f"give --fdp-out another name (or remove {owner} first)", fdp_path)
 
