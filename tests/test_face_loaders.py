@@ -92,6 +92,22 @@ def _two_part_face():
     return FaceModel("two", {"head": quad, "eyeball_left": eye}, points, Fapu(1, 1, 1, 1, 1), "file")
 
 
+def test_an_fdp_is_not_written_over_one_another_mesh_still_needs(tmp_path):
+    """A JSON FDP names its mesh; replacing it for another mesh would leave that one unloadable."""
+    import os
+
+    from fapplayer.errors import OutputError
+
+    face = _two_part_face()
+    write_face(face, tmp_path / "a.glb", tmp_path / "shared.fdp.json")
+    with pytest.raises(OutputError, match="holds the feature points of a.glb"):
+        write_face(face, tmp_path / "b.glb", tmp_path / "shared.fdp.json")
+    write_face(face, tmp_path / "a.glb", tmp_path / "shared.fdp.json")  # its own mesh again: fine
+    os.link(tmp_path / "a.glb", tmp_path / "same.glb")  # the same file under another name too
+    write_face(face, tmp_path / "same.glb", tmp_path / "shared.fdp.json")
+    load_face(tmp_path / "a.glb", tmp_path / "shared.fdp.json")
+
+
 def test_glb_round_trip_splits_seams_and_renumbers(tmp_path):
     face = _two_part_face()
     mesh, fdp = write_face(face, tmp_path / "two.glb")
