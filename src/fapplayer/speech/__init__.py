@@ -42,12 +42,22 @@ def phones_stream(phones: Sequence[Phone], fps: float = 25.0, *, alphabet: str |
     `life`: a seed, to add blinks, gaze, head motion and brow raises (speech/life.py); None: mouth only."""
     if alphabet is None:
         alphabet = guess_alphabet(p.label for p in phones)
+    return _phone_fap(phones, alphabet, fps, expression=expression, duration=duration, life=life,
+                      max_seconds=max_seconds)
+
+
+def _phone_fap(phones: Sequence[Phone], alphabet: str, fps: float, *, expression, duration, life, max_seconds=None,
+               warnings: Sequence[str] = (), clause_ends=(), prosody=None) -> FapStream:
+    """The stream of timed phones in `alphabet`, with `warnings` after its own and, with `life`,
+    the life that follows the speech (its clause ends and pitch, when known)."""
     notes: list[str] = []
     segments = to_segments(phones, alphabet, notes)
     stream = speech_stream(segments, fps, duration=duration, expression=expression, max_seconds=max_seconds)
-    stream.warnings.extend(notes)
+    stream.warnings.extend(notes + list(warnings))
     if life is not None:
-        stream, _ = add_life(stream, speech_cues(segments, stream.duration if duration is None else duration), life)
+        cues = speech_cues(segments, stream.duration if duration is None else duration, clause_ends=clause_ends,
+                           prosody=prosody)
+        stream, _ = add_life(stream, cues, life)
     return stream
 
 
@@ -69,12 +79,7 @@ def text_stream(text: str, wav: str | os.PathLike | BinaryIO | None = None, *, v
         prosody[0].feed(data)
 
     speech = synthesize_parts(parts, wav, rate=rate, voice=voice, on_samples=listen if life is not None else None)
-    notes: list[str] = []
-    segments = to_segments(speech.phones, speech.alphabet, notes)
-    stream = speech_stream(segments, fps, duration=speech.duration, expression=expression)
-    stream.warnings.extend(notes + chinese.script_warnings(parts) + speech.warnings)
-    if life is not None:
-        tracks = prosody[0].tracks() if prosody else None
-        cues = speech_cues(segments, speech.duration, clause_ends=speech.clause_ends, prosody=tracks)
-        stream, _ = add_life(stream, cues, life)
+    stream = _phone_fap(speech.phones, speech.alphabet, fps, expression=expression, duration=speech.duration,
+                        life=life, warnings=chinese.script_warnings(parts) + speech.warnings,
+                        clause_ends=speech.clause_ends, prosody=prosody[0].tracks() if prosody else None)
     return stream, speech
