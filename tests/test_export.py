@@ -263,16 +263,33 @@ def test_the_output_cannot_be_the_stream(tmp_path, rig):
     assert stream.read_bytes() == before
 
 
-def test_a_failure_leaves_nothing_behind(tmp_path, rig, monkeypatch):
+def test_fits_are_written_with_the_rig_they_were_made_on(rig):
+    """A stream's fits carry the rig with its targets; another face's rig beside them is refused."""
+    from fapplayer.export.animation import rig_for
+    from fapplayer.heads.symmetric import symmetric_head
+
+    stream = small_stream()
+    fits = fit_stream(rig, stream)
+    assert len(glb_bytes(rig, stream, fits)) > 0
+    with pytest.raises(ValueError, match="another face's rig"):
+        glb_bytes(rig_for(symmetric_head()), stream, fits)
+
+
+@pytest.mark.parametrize("where", ["fit", "audio copy"])
+def test_a_failure_leaves_nothing_behind(tmp_path, rig, monkeypatch, where):
+    import shutil as shutil_module
+
     from fapplayer.export import animation
 
     def broken(*args, **kwargs):
         raise RuntimeError("disk on fire")
 
-    monkeypatch.setattr(animation, "glb_bytes", broken)
+    # while the file is made, or while it and the audio's copy are being written
+    monkeypatch.setattr(*((animation, "fit_stream", broken) if where == "fit" else (shutil_module, "copyfile", broken)))
     with pytest.raises(RuntimeError):
-        export_animation(small_stream(), tmp_path / "a.glb", audio=shared_path("streams", "xface_sample.wav"), rig=rig)
-    assert os.listdir(tmp_path) == []
+        export_animation(small_stream(), tmp_path / "out" / "a.glb", audio=shared_path("streams", "xface_sample.wav"),
+                         rig=rig)
+    assert os.listdir(tmp_path) == []  # not even the folder made for them
 
 
 def validator() -> list[str]:

@@ -82,8 +82,16 @@ def fit_stream(rig: LinearRig, stream: FapStream) -> StreamFit:
 def glb_bytes(rig: LinearRig, stream: FapStream | None = None, fits: Sequence[FrameFit] | None = None, *,
               blender: bool = False, audio: dict | None = None) -> bytes:
     """The .glb of a rig, animated by a stream's `fits` when given (see document.py); fits from
-    `fit_stream` bring the rig they were made on (the rig with the stream's targets)."""
+    `fit_stream` bring the rig they were made on (`rig` with the stream's targets)."""
+    return _glb(rig, stream, fits, blender=blender, audio=audio)[0]
+
+
+def _glb(rig: LinearRig, stream: FapStream | None, fits: Sequence[FrameFit] | None, *, blender: bool,
+         audio: dict | None) -> tuple[bytes, dict]:
+    """glb_bytes, and the file's extras.fapplayer (what it holds, for the caller's summary)."""
     if isinstance(fits, StreamFit):
+        if fits.rig is not rig and fits.rig.animator is not rig.animator:
+            raise ValueError("the fits were made on another face's rig than the one given")
         rig = fits.rig
     builder = DocumentBuilder(rig)
     if fits is not None and blender:
@@ -100,7 +108,7 @@ def glb_bytes(rig: LinearRig, stream: FapStream | None = None, fits: Sequence[Fr
     if audio is not None:
         extras["audio"] = audio
     doc.json["extras"] = {"fapplayer": extras}
-    return doc.glb()
+    return doc.glb(), extras
 
 
 def describe(builder: DocumentBuilder, stream: FapStream | None = None) -> dict:
@@ -185,7 +193,7 @@ def export_animation(stream: FapStream | str | os.PathLike, output: str | os.Pat
     rig = rig or rig_for(face, animator)
     rig.animator.clear_warnings()  # this stream's warnings only
     fits = fit_stream(rig, stream)
-    data = glb_bytes(rig, stream, fits, blender=blender, audio=audio_extras)
+    data, extras = _glb(rig, stream, fits, blender=blender, audio=audio_extras)
     face_warnings = list(rig.animator.face.warnings)
     warnings = list(stream.warnings) + face_warnings + rig.warnings + [
         w for w in rig.animator.warnings if w not in face_warnings] + warnings
@@ -196,7 +204,7 @@ def export_animation(stream: FapStream | str | os.PathLike, output: str | os.Pat
     else:
         with atomic_path(out) as tmp:
             tmp.write_bytes(data)
-    targets = _targets(data)
+    targets = extras["targets"]
     return ExportResult(out, len(data), len(fits), len(targets), placed, warnings,
                         sum(t["kind"] == "residual" for t in targets))
 
@@ -209,18 +217,11 @@ def export_face(output: str | os.PathLike, *, face: FaceModel | None = None, ani
     out = Path(output)
     check_outputs({"-o": out})
     rig = rig or rig_for(face, animator)
-    data = glb_bytes(rig)
+    data, extras = _glb(rig, None, None, blender=False, audio=None)
     with atomic_path(out) as tmp:
         tmp.write_bytes(data)
-    return ExportResult(out, len(data), 0, len(_targets(data)), None,
+    return ExportResult(out, len(data), 0, len(extras["targets"]), None,
                         list(rig.animator.face.warnings) + list(rig.warnings) + list(rig.animator.warnings))
-
-
-def _targets(data: bytes) -> list[dict]:
-    from .gltf import read_glb
-
-    doc = read_glb(data).json
-    return doc.get("extras", {}).get("fapplayer", {}).get("targets", [])
 
 
 __all__ = ["ExportResult", "OutputError", "StreamFit", "audio_beside", "audio_copy", "export_animation", "export_face", "fit_stream",
