@@ -21,6 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..mpeg4 import FAPS, N_FAPS
+from . import kernels
 from .fap_numbers import JAW_FAPS, OPEN_JAW
 from .jaw import Jaw, JawMotion
 from .lowlevel import JAW_CARRIED
@@ -79,6 +80,7 @@ class ExactAxes:
         self._soft = np.asarray(FAPS[OPEN_JAW - 1].direction, float) * fapu.unit(FAPS[OPEN_JAW - 1].fapu)
         self._final = np.zeros((n, 3))
         self._target = np.zeros((n, 3))
+        self._no_shift = np.zeros(3)
 
     def _sent(self, sent: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         # The few (axis, FAP) pairs as index arrays: a bool matrix product cast both to float a frame.
@@ -107,35 +109,26 @@ class ExactAxes:
         return self._soft * min(v[OPEN_JAW - 1], 0.0)
 
     def final(self, dq: np.ndarray, jaw: JawMotion, out: np.ndarray) -> np.ndarray:
-        """Where each control ends after the skin's jaw turn: rest + dq, turned by its share."""
+        """Where each control ends after the skin's jaw turn: rest + dq, turned by its share
+        (kernels.turn_share, as Jaw.turn_skin turns the skin)."""
         np.add(self.rest, dq, out=out)
         if self.hinge is not None and len(self.turned) and (jaw.angle or jaw.shift.any()):
-            self._turn(out, self.turned, self.share[self.turned], jaw, 1.0)
+            kernels.turn_share(out, self.turned, self.share[self.turned], self.hinge.pivot, self.hinge.axis,
+                               jaw.angle, jaw.shift)
         return out
 
     def before_turn(self, final: np.ndarray, jaw: JawMotion, out: np.ndarray) -> np.ndarray:
-        """The displacements (before the turn) that put the controls at `final`."""
-        np.subtract(final, self.rest, out=out)
+        """The displacements (before the turn) that put the controls at `final`: the share of the
+        shift taken off, then the turn undone."""
         if self.hinge is not None and len(self.turned) and (jaw.angle or jaw.shift.any()):
-            p = final[self.turned].copy()
-            self._turn(p, np.arange(len(p)), self.share[self.turned], jaw, -1.0)
-            out[self.turned] = p - self.rest[self.turned]
+            np.copyto(out, final)
+            share = self.share[self.turned]
+            out[self.turned] -= share[:, None] * jaw.shift
+            kernels.turn_share(out, self.turned, share, self.hinge.pivot, self.hinge.axis, -jaw.angle, self._no_shift)
+            out -= self.rest
+        else:
+            np.subtract(final, self.rest, out=out)
         return out
-
-    def _turn(self, points: np.ndarray, idx: np.ndarray, share: np.ndarray, jaw: JawMotion, sign: float) -> None:
-        """points[idx] turned about the hinge by share x angle then moved by share x shift
-        (sign 1), or that undone (sign -1), in place (the hinge axis is the face's x)."""
-        pivot = self.hinge.pivot
-        a = share * jaw.angle
-        c, s = np.cos(a), np.sin(a)
-        if sign < 0:
-            points[idx] -= share[:, None] * jaw.shift
-            s = -s
-        y, z = points[idx, 1] - pivot[1], points[idx, 2] - pivot[2]
-        points[idx, 1] = pivot[1] + c * y - s * z
-        points[idx, 2] = pivot[2] + s * y + c * z
-        if sign > 0:
-            points[idx] += share[:, None] * jaw.shift
 
     def resolve(self, dq: np.ndarray, own: np.ndarray, v: np.ndarray, sent: np.ndarray, jaw: JawMotion,
                 stop=None) -> np.ndarray:
