@@ -19,5 +19,5 @@ def test_every_named_constant_is_the_fap_of_that_name():
 
 
 def test_an_unknown_name_is_an_error():
-    with pytest.raises(KeyError, match="no FAP is called"):
+    with pytest.raises(KeyError, match="no FAP is named"):
         fap_numbers.fap_number("open_jaws")

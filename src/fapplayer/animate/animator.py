@@ -108,9 +108,11 @@ class Animator:
             fid: (f.part, int(f.vertex)) for fid, f in face.feature_points.items()
             if f.part is not None and f.vertex is not None and f.part in face.parts
         }
+        # Feature points with a control and no vertex (the derived lid, lining and fold controls
+        # are controls, not feature points: Pose.feature_point does not answer for them).
         self._free_controls = {
             fid: int(self.rig.control_of[i]) for i, fid in enumerate(self.rig.control_ids)
-            if fid not in self.point_vertices
+            if fid not in self.point_vertices and fid in face.feature_points
         }
         parts = self._parts
         self.eyeballs = Eyeballs(face, self.eyes, parts)

@@ -93,7 +93,7 @@ class ExactAxes:
 
     def chin_motion(self, jaw: JawMotion, v: np.ndarray) -> np.ndarray:
         """(3,) the chin's (2.1's) displacement this frame: where the jaw's turn takes it, and
-        with the teeth shut its soft tissue's (soft_chin). None without a hinge: the jaw's
+        with the teeth shut its soft tissue's (soft_chin). Zero without a hinge: the jaw's
         translation is then in the controls' displacements already."""
         if self.hinge is None:
             return np.zeros(3)

@@ -8,17 +8,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ..mpeg4 import FAPS
-
-_NUMBER = {f.name: f.number for f in FAPS}
+from ..mpeg4.faps import fap_info
 
 
 def fap_number(name: str) -> int:
     """The number of the FAP the standard calls `name` (e.g. "open_jaw" -> 3)."""
-    try:
-        return _NUMBER[name]
-    except KeyError:
-        raise KeyError(f"no FAP is called {name!r}") from None
+    return fap_info(name).number
 
 
 VISEME, EXPRESSION = fap_number("viseme"), fap_number("expression")
