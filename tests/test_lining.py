@@ -9,6 +9,7 @@ import pytest
 from conftest import shared_path
 
 from fapplayer.animate import Animator
+from fapplayer.animate.controls import control_root
 from fapplayer.face.io import load_face
 from fapplayer.heads import default_face
 
@@ -45,7 +46,7 @@ def test_rim_goes_out_with_the_skin_and_in_with_the_corner(song, corner):
     out = np.sign(rig.controls[_control(rig, corner)][0] - rig.controls[_control(rig, "2.1")][0])
     for step, lateral in (((out, 1.0, -1.0), "out"), ((-out, 0.0, 1.0), "in")):
         dq = np.zeros((len(rig.controls), 3))
-        dq[[_control(rig, c) for c in rig.control_ids if c.split("~")[0] == corner]] = step
+        dq[[_control(rig, c) for c in rig.control_ids if control_root(c) == corner]] = step
         song.lips.follow_skin(dq)
         at_skin = rig.deformer.deform(dq)[skin] - rig.rest[skin]
         assert 0 < abs(at_skin[0]) < 1  # the skin there goes part of the corner's way

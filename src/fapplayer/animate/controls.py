@@ -41,8 +41,18 @@ def clear_of(points: np.ndarray, pick: np.ndarray, avoid: np.ndarray, min_gap: f
     return pick[gap >= min_gap]
 
 
-#: Lid-margin controls are named "<lid feature point>~<vertex index>".
+#: Derived controls (lid margins, folds, followers, linings) are named "<feature point>~<vertex index>".
 MARGIN_MARK = "~"
+
+
+def control_root(cid: str) -> str:
+    """The feature point a control id belongs to ("3.1~2850" -> "3.1", "3.1" -> "3.1")."""
+    return cid.split(MARGIN_MARK)[0]
+
+
+def is_derived(cid: str) -> bool:
+    """Whether a control id names a derived control (a vertex that follows its feature point)."""
+    return MARGIN_MARK in cid
 LID_POINTS = {"l_upper_eyelid": ("3.1", "3.3"), "l_lower_eyelid": ("3.3", "3.1"),
               "r_upper_eyelid": ("3.2", "3.4"), "r_lower_eyelid": ("3.4", "3.2")}
 
@@ -184,7 +194,7 @@ def lid_fold_controls(face: FaceModel, slices: dict[str, slice], rest: np.ndarra
         rise = LID_FOLD * (fp[crease][1] - fp[point][1])
         reach = 0.25 * abs(rise)
         below = [(fp[point], 1.0)] + [(rest[i], gain) for cid, (i, gain) in margin.items()
-                                      if cid.split(MARGIN_MARK)[0] == point]
+                                      if control_root(cid) == point]
         for at, gain in below:  # the lid point's own column too
             target = at + np.array([0.0, rise, 0.0])
             near = np.flatnonzero((np.abs(skin[:, 0] - target[0]) < reach) & (np.abs(skin[:, 1] - target[1]) < reach))

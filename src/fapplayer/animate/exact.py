@@ -22,6 +22,7 @@ import numpy as np
 
 from ..mpeg4 import FAPS, N_FAPS
 from . import kernels
+from .controls import control_root
 from .fap_numbers import JAW_FAPS, OPEN_JAW
 from .jaw import Jaw, JawMotion
 from .lowlevel import JAW_CARRIED
@@ -52,7 +53,7 @@ class ExactAxes:
         carried = np.zeros(n, bool)
         jaw_axis = {_axis(FAPS[k - 1].direction): k for k in JAW_FAPS}
         for j, cid in enumerate(rig.control_ids):
-            c, root = int(rig.control_of[j]), cid.split("~")[0]
+            c, root = int(rig.control_of[j]), control_root(cid)
             own = [f for f in FAPS if f.kind == "translation" and f.feature_point == root]
             for f in own:
                 axis_faps[c, _axis(f.direction), f.number - 1] = True

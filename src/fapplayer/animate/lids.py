@@ -9,6 +9,7 @@ import numpy as np
 from ..face import FaceModel
 from . import kernels
 from .anatomy import lid_slide
+from .controls import control_root, is_derived
 from .fap_numbers import CLOSE_B_L_EYELID, CLOSE_B_R_EYELID, CLOSE_T_L_EYELID, CLOSE_T_R_EYELID
 from .rig import Rig
 
@@ -78,7 +79,7 @@ class Lids:
             down = -1.0 if root in ("3.1", "3.2") else 1.0
             pairs = [(int(rig.control_of[j]), (rig.opening_gains or {}).get(cid, g) - g)
                      for j, cid in enumerate(rig.control_ids)
-                     if cid.split("~")[0] == root and "~" in cid for g in (rig.gains.get(cid, 1.0),)]
+                     if control_root(cid) == root and is_derived(cid) for g in (rig.gains.get(cid, 1.0),)]
             pairs = [(c, d) for c, d in pairs if d != 0.0]
             if pairs:
                 self.gazing.append((f_mine - 1, f_other - 1, np.array([c for c, _ in pairs], int),

@@ -16,6 +16,7 @@ import numpy as np
 
 from ..mpeg4 import FAPS, N_FAPS
 from ..mpeg4.fapu import Fapu
+from .controls import control_root
 from .fap_numbers import JAW_FAPS
 
 #: Points the lower jaw carries: inner and outer lower lip, chin. The lip corners (2.4, 2.5,
@@ -91,7 +92,7 @@ class PointMotion:
         # Derived points ("3.1~812": a lid-margin vertex, "2.3~40": a follower) move as their
         # point, jaw included, scaled by a gain.
         for p, gain in (gains or {}).items():
-            root = p.split("~")[0]
+            root = control_root(p)
             faps = [k for k in skin_translation_faps() if FAPS[k - 1].feature_point == root and k not in JAW_FAPS]
             if root in JAW_CARRIED and jaw_in_dffd:
                 faps += list(JAW_FAPS)
@@ -105,7 +106,7 @@ class PointMotion:
         # values' negative part, so the matrix stays one product per frame).
         below = np.zeros_like(m)
         for p, opening in (opening_gains or {}).items():
-            root = p.split("~")[0]
+            root = control_root(p)
             if p not in index or p not in (gains or {}):
                 continue
             for k in skin_translation_faps():

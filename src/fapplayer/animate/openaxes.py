@@ -97,6 +97,7 @@ import numpy as np
 
 from ..face import FaceModel, FacePart
 from ..mpeg4 import FAPS, N_FAPS
+from .controls import control_root, is_derived
 from .fap_numbers import EYE_FAPS, OPEN_JAW
 from .rig import Rig
 
@@ -182,8 +183,8 @@ class OpenAxes:
         self.terms = [t for t in terms if t.target in fp and t.source in fp]
         index: dict[str, list[tuple[int, float]]] = {}
         for j, cid in enumerate(rig.control_ids):
-            root = cid.split("~")[0]
-            index.setdefault(root, []).append((int(rig.control_of[j]), rig.gains.get(cid, 1.0) if "~" in cid else 1.0))
+            index.setdefault(control_root(cid), []).append(
+                (int(rig.control_of[j]), rig.gains.get(cid, 1.0) if is_derived(cid) else 1.0))
         self._matrix = self._build(index, len(rig.controls))
         self._gaze(index, eyes, c)
         self._features = np.zeros(2 * N_FAPS)

@@ -35,8 +35,8 @@ from ..face import FaceModel
 from ..geometry import smoothstep
 from ..meshgraph import weld_ids
 from .anatomy import skull_factors
-from .controls import (LID_ROOTS, LINED_POINTS, MARGIN_MARK, clear_of, follower_controls, lid_fold_controls,
-                       lid_margin_controls, lid_margins, lining_controls, opening_gain,
+from .controls import (LID_ROOTS, LINED_POINTS, clear_of, control_root, follower_controls, is_derived,
+                       lid_fold_controls, lid_margin_controls, lid_margins, lining_controls, opening_gain,
                        mirror_points, mirror_sample, nearest_index)
 from .lowlevel import NOT_SKIN
 from .regions import (CHEEKS, CORNERS, EARS, JAW, L_BROW, L_LOWER_LID, L_UPPER_LID, LEFT_EYE, LOWER_LIP, NOSE,
@@ -139,8 +139,8 @@ def _inside_sources(face: FaceModel, names: list[str], slices: dict[str, slice],
     source = np.zeros(len(np.unique(control_of)) + len(second), bool)
     for j, cid in enumerate(control_ids):
         i = control_vertex.get(cid)
-        root = cid.split(MARGIN_MARK)[0]
-        if i is not None and inside[i] and not (MARGIN_MARK in cid and root in LINED_POINTS and root not in CORNERS):
+        root = control_root(cid)
+        if i is not None and inside[i] and not (is_derived(cid) and root in LINED_POINTS and root not in CORNERS):
             source[control_of[j]] = True
     if len(second):
         from scipy.spatial import cKDTree
@@ -275,7 +275,7 @@ def build_rig(face: FaceModel, eyes: dict[str, tuple[np.ndarray, float]], cache:
     # one control: DFFD cannot move one point two ways.
     controls, control_of = np.unique(positions, axis=0, return_inverse=True)
     control_of = control_of.reshape(-1)
-    members = [[control_ids[j].split(MARGIN_MARK)[0] for j in np.flatnonzero(control_of == c)]
+    members = [[control_root(control_ids[j]) for j in np.flatnonzero(control_of == c)]
                for c in range(len(controls))]
 
     midline = [fp[p][0] for p in ("2.1", "2.2", "2.3", "8.1", "8.2", "9.3", "9.15", "11.1", "11.4") if p in fp]
@@ -339,7 +339,7 @@ def build_rig(face: FaceModel, eyes: dict[str, tuple[np.ndarray, float]], cache:
     lattice = dffd.bounding_lattice(everything)
     rig = Rig(names, slices, rest, tuple(control_ids), control_of, controls, second, second_region, regions,
               derived, control_vertex, gains, warnings=rig_warnings, margins=margins,
-              opening_gains={c: opening_gain(g) for c, g in gains.items() if c.split(MARGIN_MARK)[0] in LID_ROOTS},
+              opening_gains={c: opening_gain(g) for c, g in gains.items() if control_root(c) in LID_ROOTS},
               rim_anchors=_rim_anchors(face, names, slices, rest, {c: control_vertex[c] for c in sorted(beside)}))
     bands = _blend_bands(rest, regions, control_vertex, region_sources, taken, scale)
     rig.deformer = dffd.Deformer.build(rest, controls, second, lattice, second_groups=second_groups,
