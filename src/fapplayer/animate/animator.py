@@ -199,16 +199,7 @@ class Animator:
         v = self._values
         np.copyto(v, np.asarray(values, float).reshape(N_FAPS))
         s = sent_faps(v, sent)
-        if sent is not None:
-            for target, source, rule in fill_plan(sent, symmetric_fill=self.symmetric_fill,
-                                                  lip_coupling=self.lip_coupling):
-                v[target - 1] = v[source - 1]
-                s[target - 1] = s[source - 1]
-                self._warn(describe_fill(target, source, rule))
-        if highlevel is not None:
-            profile = highlevel_values(highlevel, self.warnings)
-            v += profile
-            s |= profile != 0
+        self._filled(v[None], s[None], sent, highlevel)  # views: v and s change in place
         return self._pose(v, s)
 
     def frames(self, stream, only: Sequence[int] | np.ndarray | None = None) -> Iterator[Pose]:
@@ -220,18 +211,25 @@ class Animator:
         """
         values = stream.held_values().astype(float, copy=True)
         sent = np.logical_or.accumulate(stream.mask, axis=0) if len(stream.mask) else stream.mask.copy()
-        for target, source, rule in fill_plan(stream.mask.any(axis=0), symmetric_fill=self.symmetric_fill,
-                                              lip_coupling=self.lip_coupling):
-            values[:, target - 1] = values[:, source - 1]
-            sent[:, target - 1] = sent[:, source - 1]
-            self._warn(describe_fill(target, source, rule))
-        if stream.mask[:, :2].any():
-            profile = highlevel_values(stream.held_highlevel(), self.warnings)
-            values += profile
-            sent |= profile != 0
+        self._filled(values, sent, stream.mask.any(axis=0), stream.held_highlevel() if stream.mask[:, :2].any() else None)
         times = stream.frame_times()
         for f in range(len(values)) if only is None else np.asarray(only, dtype=np.int64):
             yield self._pose(values[f], sent[f], float(times[f]), int(stream.frame_numbers[f]))
+
+    def _filled(self, values: np.ndarray, sent: np.ndarray, transmitted: np.ndarray | None,
+                highlevel: Mapping | None) -> None:
+        """In place on frames' values and sent masks (F, 68): the fill options for the FAPs a
+        stream transmits (none without `transmitted`), then the FAP 1/FAP 2 profiles added."""
+        if transmitted is not None:
+            for target, source, rule in fill_plan(transmitted, symmetric_fill=self.symmetric_fill,
+                                                  lip_coupling=self.lip_coupling):
+                values[:, target - 1] = values[:, source - 1]
+                sent[:, target - 1] = sent[:, source - 1]
+                self._warn(describe_fill(target, source, rule))
+        if highlevel is not None:
+            profile = highlevel_values(highlevel, self.warnings)
+            values += profile
+            sent |= profile != 0
 
     def _stops(self, final: np.ndarray, jaw, dq: np.ndarray, exact: np.ndarray) -> None:
         """Where tissue stops what the FAPs ask: the lips, the inner brows (on the controls' final
