@@ -338,16 +338,23 @@ def test_the_upper_lid_moves_as_a_sheet_and_folds_under_its_crease():
     assert abs(pose.feature_point("3.13")[1] - crease[1]) < 0.3 * step
 
 
+def _mid_margin_control(rig, lid: str = "3.1") -> tuple[float, int]:
+    """(closing gain, control) of one of a left lid's margin controls part way to the corner."""
+    from fapplayer.animate.controls import control_root, is_derived
+
+    j = next(j for j, c in enumerate(rig.control_ids)
+             if is_derived(c) and control_root(c) == lid and 0.3 < rig.gains[c] < 0.7)
+    return rig.gains[rig.control_ids[j]], int(rig.control_of[j])
+
+
 def test_a_lid_margin_closes_by_its_local_opening_and_opens_more_evenly():
     # Closing, each margin control meets the other lid (gain: its local opening); opening, the
     # tarsal plate lifts as one (gain ** LID_OPENING, what the sculpted eyeWide does).
-    from fapplayer.animate.controls import MARGIN_MARK, opening_gain
+    from fapplayer.animate.controls import opening_gain
 
     anim = animator("ict")
-    rig = anim.rig
     step = 300.0 * anim.face.fapu.IRISD
-    j = next(j for j, c in enumerate(rig.control_ids) if c.startswith("3.1" + MARGIN_MARK) and 0.3 < rig.gains[c] < 0.7)
-    gain, c = rig.gains[rig.control_ids[j]], rig.control_of[j]
+    gain, c = _mid_margin_control(anim.rig)
     assert opening_gain(gain) > gain + 0.1
     closing = anim.motion.displacements(values(f19=300.0))[c]
     opening = anim.motion.displacements(values(f19=-300.0))[c]
@@ -358,13 +365,11 @@ def test_a_lid_margin_closes_by_its_local_opening_and_opens_more_evenly():
 def test_an_upper_lid_going_down_with_the_gaze_moves_as_evenly_as_it_opens():
     # Both lids down (the lower one opening): the shared part is the gaze's, the margin moves
     # with its opening gain; a blink (the lower lid rising) closes by the local opening still.
-    from fapplayer.animate.controls import MARGIN_MARK, opening_gain
+    from fapplayer.animate.controls import opening_gain
 
     anim = animator("ict")
-    rig = anim.rig
     step = 200.0 * anim.face.fapu.IRISD
-    j = next(j for j, c in enumerate(rig.control_ids) if c.startswith("3.1" + MARGIN_MARK) and 0.3 < rig.gains[c] < 0.7)
-    gain, c = rig.gains[rig.control_ids[j]], rig.control_of[j]
+    gain, c = _mid_margin_control(anim.rig)
     dq = anim.motion.displacements(values(f19=200.0, f21=-200.0)).copy()
     anim.lids.follow_gaze(values(f19=200.0, f21=-200.0), dq)
     assert dq[c, 1] == pytest.approx(-opening_gain(gain) * step, rel=1e-6)
@@ -372,8 +377,7 @@ def test_an_upper_lid_going_down_with_the_gaze_moves_as_evenly_as_it_opens():
     anim.lids.follow_gaze(values(f19=200.0, f21=200.0), dq)
     assert dq[c, 1] == pytest.approx(-gain * step, rel=1e-6)
     # The lower lid rising with an opening upper one (the gaze goes up) likewise.
-    j = next(j for j, c in enumerate(rig.control_ids) if c.startswith("3.3" + MARGIN_MARK) and 0.3 < rig.gains[c] < 0.7)
-    gain, c = rig.gains[rig.control_ids[j]], rig.control_of[j]
+    gain, c = _mid_margin_control(anim.rig, "3.3")
     dq = anim.motion.displacements(values(f21=200.0, f19=-200.0)).copy()
     anim.lids.follow_gaze(values(f21=200.0, f19=-200.0), dq)
     assert dq[c, 1] == pytest.approx(opening_gain(gain) * step, rel=1e-6)

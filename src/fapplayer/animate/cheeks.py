@@ -60,7 +60,7 @@ class Cheeks:
         if not puffs or not len(rig.rest):
             return
         graph, weld = skin_graph(face, rig.parts, rig.slices, rig.rest, lengths=True)
-        normals = np.concatenate([face.parts[n].vertex_normals() for n in rig.parts])
+        normals = np.concatenate([face.parts[n].vertex_normals() for n in rig.parts])  # unit already
         still = np.zeros(len(rig.rest), bool)
         for r in STILL:
             if r in rig.regions:
@@ -83,6 +83,7 @@ class Cheeks:
             i = rig.control_vertex.get(cid)
             if i is not None:
                 control_vertex[rig.control_of[j]] = i
+        with_vertex = np.flatnonzero(control_vertex >= 0)
         for k, p in enumerate(puffs):
             centre = rig.control_vertex.get(p.point)
             if centre is None:
@@ -95,12 +96,9 @@ class Cheeks:
             # The point's own bulge per unit puff: lateral 1 (its FAP's axis) and the normal's
             # (y, z) as openaxes gives it; elsewhere the same size along the local normal.
             size = float(np.linalg.norm(np.array([1.0, *p.ratio[1:]])))
-            n = normals / np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-12)
-            shift = w[:, None] * n * size
+            shift = w[:, None] * normals * size
             idx = np.flatnonzero(w > 1e-4)
-            have = control_vertex >= 0
-            controls = np.flatnonzero(have)
-            controls = controls[w[control_vertex[controls]] > 1e-4]
+            controls = with_vertex[w[control_vertex[with_vertex]] > 1e-4]
             self.domes.append(Dome(k, idx, shift[idx], controls, shift[control_vertex[controls]]))
 
     def excess(self, v: np.ndarray, sent: np.ndarray | None) -> list[float]:
