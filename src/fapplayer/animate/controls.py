@@ -53,6 +53,8 @@ def control_root(cid: str) -> str:
 def is_derived(cid: str) -> bool:
     """Whether a control id names a derived control (a vertex that follows its feature point)."""
     return MARGIN_MARK in cid
+
+
 LID_POINTS = {"l_upper_eyelid": ("3.1", "3.3"), "l_lower_eyelid": ("3.3", "3.1"),
               "r_upper_eyelid": ("3.2", "3.4"), "r_lower_eyelid": ("3.4", "3.2")}
 

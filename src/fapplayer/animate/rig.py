@@ -98,12 +98,12 @@ class Rig:
 
 
 def _rim_anchors(face: FaceModel, names: list[str], slices: dict[str, slice], rest: np.ndarray,
-                 rims: dict[str, int]) -> dict[str, int]:
+                 inside: np.ndarray, rims: dict[str, int]) -> dict[str, int]:
     """Each lining control beside its point (id -> its vertex) -> the nearest vertex of the outer
-    skin (not the cavity)."""
+    skin (`inside`: the cavity's vertices, _cavity_vertices)."""
     if not rims:
         return {}
-    outer = ~_cavity_vertices(face, names, slices, weld_ids(rest))
+    outer = ~inside
     for name in names:
         if face.parts[name].role != "skin":
             outer[slices[name]] = False
@@ -340,7 +340,7 @@ def build_rig(face: FaceModel, eyes: dict[str, tuple[np.ndarray, float]], cache:
     rig = Rig(names, slices, rest, tuple(control_ids), control_of, controls, second, second_region, regions,
               derived, control_vertex, gains, warnings=rig_warnings, margins=margins,
               opening_gains={c: opening_gain(g) for c, g in gains.items() if control_root(c) in LID_ROOTS},
-              rim_anchors=_rim_anchors(face, names, slices, rest, {c: control_vertex[c] for c in sorted(beside)}))
+              rim_anchors=_rim_anchors(face, names, slices, rest, inside, {c: control_vertex[c] for c in sorted(beside)}))
     bands = _blend_bands(rest, regions, control_vertex, region_sources, taken, scale)
     rig.deformer = dffd.Deformer.build(rest, controls, second, lattice, second_groups=second_groups,
                                        vertex_groups=vertex_groups, blend_bands=bands, cache=cache)
