@@ -52,7 +52,7 @@ from fapplayer.render import Renderer  # noqa: E402
 from fapplayer.render.camera import FIELD_OF_VIEW, project  # noqa: E402
 
 SIZE = (512, 512)
-GRACE = ("/usr/share/doc/facedetect/examples/grace_hopper_512x512.jpg", "/tmp/photos/grace_hopper_512x512.jpg")
+GRACE = ("/usr/share/doc/facedetect/examples/grace_hopper_512x512.jpg",)
 OVERLAY_POINTS = ("3.7", "3.8", "3.11", "3.12", "9.3", "8.3", "8.4")
 
 
@@ -112,10 +112,16 @@ def mark(draw, points, colour, r=3):
 def real(args, modes, out: Path) -> None:
     from skimage import data
 
-    photos = {"astronaut": Image.fromarray(data.astronaut())}
+    from fapplayer.files import check_outputs
+
+    photos, given = {"astronaut": Image.fromarray(data.astronaut())}, {}
     for path in (*GRACE, *args.photo):
         if Path(path).exists() and Path(path).stem not in photos:
             photos[Path(path).stem] = read_photo(path)
+            given[f"--photo ({Path(path).name})"] = path
+    # The pictures written for each photo must not replace a photo given (--out its own folder).
+    check_outputs({f"--out ({name}{suffix}.png)": out / f"{name}{suffix}.png" for name in photos
+                   for suffix in ("", "_render", "_overlay", "_render_textured")}, given)
     print("== REAL PHOTOS: the fitted head rendered with the photo's camera; points found on the render "
           "against the photo's, share of the eye distance")
     for name, image in photos.items():
@@ -166,4 +172,9 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    from fapplayer.errors import FapplayerError
+
+    try:
+        main()
+    except FapplayerError as exc:
+        sys.exit(f"error: {exc.user_message()}")

@@ -92,7 +92,7 @@ def test_the_mask_shown_is_the_weight_the_texture_gives(studio):
     mask = np.zeros((400, 600), bool)
     mask[60:340, 150:450] = True  # a face region far smaller than the photo
     shown = Image.open(io.BytesIO(replace(photo, mask=mask).mask_png()))
-    weight = photo_weight(mask, photo.image)
+    weight = photo_weight(mask)
     assert 0 < weight[200, 160] < 1  # feathered inside its edge
     np.testing.assert_allclose(np.asarray(shown) / 255.0, weight, atol=0.5 / 255)
 
@@ -288,3 +288,13 @@ def test_personal_save_writes_the_head_and_its_points_and_refuses_an_fdp_named_l
     written = result.save(tmp_path / "me.glb")
     assert sorted(p.name for p in written) == ["me.fdp.json", "me.front.json", "me.glb"]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["me.fdp.json", "me.front.json", "me.glb"]
+    # Points given from a file are an input: a save beside them does not write over them.
+    from fapplayer.fit.personalise import read_points
+
+    given = tmp_path / "me.front.json"
+    before = given.read_bytes()
+    again = personalise(find_points(photos.front_image, front_given=read_points(given)), face=face, dffd=False,
+                        texture=False)
+    with pytest.raises(OutputError, match="given points"):
+        again.save(tmp_path / "me.glb")
+    assert given.read_bytes() == before

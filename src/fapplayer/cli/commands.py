@@ -215,8 +215,7 @@ def fit(args: argparse.Namespace) -> int:
         from ..fit.personalise import personalise
 
         photos = _photo_points(args)
-        result = personalise(photos, face=face if args.face else None, modes=modes,
-                             identity=not args.no_identity, head_outline=args.head_outline)
+        result = personalise(photos, face=face, modes=modes, head_outline=args.head_outline)
         notes += result.warnings
         fitted = result.face
         points = {view: result.points_json(view) for view in outputs.points}

@@ -222,6 +222,7 @@ class PhotoPoints:
     warnings: list[str] = field(default_factory=list)
     mesh: np.ndarray | None = None  # (468, 2) the face mesh's landmarks, pixels (front)
     facing: float | None = None  # +1 when the face looks towards +u on the photo, -1 towards -u (side)
+    source: str | None = None  # the points file they were read from (read_points), which no fit writes over
 
     def as_json(self) -> dict:
         """{"landmarks": {"2.1": [u, v], ...}, "confidence": {...}, ...}: what --front-landmarks reads."""

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -42,6 +42,13 @@ class Photos:
     front_silhouette: np.ndarray | None = None  # (h, w) bool: the head against the background (None: not looked for)
     side_silhouette: np.ndarray | None = None
     warnings: list[str] = field(default_factory=list)
+    paths: tuple[str | None, str | None] = (None, None)  # the front and side photos' files, when read from files
+
+    def inputs(self) -> dict[str, str | None]:
+        """The files these photos and their given points came from, by what they are (for check_outputs)."""
+        return {"the front photo": self.paths[0], "the side photo": self.paths[1],
+                "the front photo's given points": self.front.source,
+                "the side photo's given points": self.side.source if self.side is not None else None}
 
     def face_mask(self) -> np.ndarray | None:
         """(h, w) bool on the front photo: the face's skin (landmarks.face_pixels: the texture
@@ -99,7 +106,8 @@ def find_points(front_image: Image.Image, side_image: Image.Image | None = None,
             side = side_given
     # The front photo's silhouette is looked for only by --head-outline (personalise, head_outline).
     return Photos(front_image, front, side_image, side, photo_camera(front_image, focal),
-                  None if side_image is None else photo_camera(side_image, focal), None, side_mask, warnings)
+                  None if side_image is None else photo_camera(side_image, focal), None, side_mask, warnings,
+                  tuple(None if p is None else str(p) for p in (front_path, side_path)))
 
 
 @dataclass
@@ -131,7 +139,7 @@ class Personal:
         points beside it as STEM.front.json and STEM.side.json; returns the paths written."""
         views = (["front", "side"] if self.photos.side is not None else ["front"]) if points else []
         outputs = FitOutputs.beside(mesh_path, fdp_path, views)
-        return outputs.write(self.face, {view: self.points_json(view) for view in views})
+        return outputs.write(self.face, {view: self.points_json(view) for view in views}, self.photos.inputs())
 
 
 @dataclass
@@ -157,14 +165,16 @@ class FitOutputs:
                  for what, path in face_files(self.mesh, self.fdp).items()}
         return {**named, **{f"the {v} photo's points": p for v, p in self.points.items()}}
 
-    def write(self, face: FaceModel, points: Mapping[str, dict]) -> list[Path]:
+    def write(self, face: FaceModel, points: Mapping[str, dict],
+              inputs: Mapping[str, str | Path | None] | None = None) -> list[Path]:
         """Write `face` and each view's points (JSON as read_points reads it) in one commit, after
-        checking every output at once (an FDP named like a points file would be lost under it);
-        returns the mesh, the FDP and the points files."""
+        checking every output at once (an FDP named like a points file would be lost under it)
+        and against `inputs` (the photos, their given points: none is written over); returns the
+        mesh, the FDP and the points files."""
         from ..face.io import write_face
         from ..files import check_outputs, one_commit, write_text
 
-        check_outputs(self.files())
+        check_outputs(self.files(), inputs or {})
         with one_commit():  # the head and the points it was fitted to: all new, or none
             written = list(write_face(face, self.mesh, self.fdp))
             for view, path in self.points.items():
@@ -209,7 +219,7 @@ def read_points(path: str | Path) -> PhotoPoints:
     points = read_landmarks(path)  # says what is wrong with the file, first
     doc = read_json(Path(path), "landmark")
     facing = doc.get("facing") if isinstance(doc, dict) and doc.get("facing") in (1, -1) else None
-    return given_points(points, read_mesh_landmarks(path), facing)
+    return replace(given_points(points, read_mesh_landmarks(path), facing), source=str(path))
 
 
 def personalise(photos: Photos, *, face: FaceModel | None = None, modes: np.ndarray | None = None,

@@ -3,11 +3,11 @@ front photo and, if given, the side photo.
 
 Each part is unwrapped on a vertical cylinder through it (the seam at the back of the head).
 Each texel is a point of the fitted surface, projected into both photos by their cameras
-(photos.PhotoPair); the colours are blended by the surface normal: front weight n_z^2 where the
-surface faces the camera, side weight the rest, so cheeks fade from one photo to the other. Only
-face pixels count (each photo's mask: the face mesh's hull on the front, the silhouette on the
-side, feathered). Where no photo sees the head, the part's own albedo, brought to the photos'
-colour, fills in.
+(cameras.PhotoPair); each photo's colour counts by cos^2 of the angle between the surface and
+the way to its camera, where nothing hides the point from it, so cheeks fade from one photo to
+the other, and the side photo's mirror image stands for the far side. Only face pixels count
+(each photo's mask, feathered: photo_weight). Each photo's shading is divided out first. Where
+no photo sees the head, the part's own albedo, brought to the photos' colour, fills in.
 """
 from __future__ import annotations
 
@@ -299,15 +299,12 @@ def photo_part(part: FacePart) -> bool:
     return part.role == "skin" and "mouth_cavity" not in part.regions and len(part.faces) > 0
 
 
-def _extent(mask: np.ndarray | None, default: float) -> float:
-    """The size of a mask's region (the square root of its area), or `default` without one."""
-    return default if mask is None or not np.any(mask) else float(np.sqrt(np.count_nonzero(mask)))
-
-
-def photo_weight(mask: np.ndarray | None, image: Image.Image | np.ndarray) -> np.ndarray | None:
+def photo_weight(mask: np.ndarray | None) -> np.ndarray | None:
     """The weight photo_texture gives each pixel of a photo: its mask feathered over FEATHER of
-    the mask's size (None without a mask: every pixel counts)."""
-    return feathered(mask, FEATHER * _extent(mask, max(np.asarray(image).shape[:2])))
+    the mask's size, the square root of its area (None without a mask: every pixel counts)."""
+    if mask is None:
+        return None
+    return feathered(mask, FEATHER * float(np.sqrt(max(np.count_nonzero(mask), 1))))
 
 
 def photo_texture(face: FaceModel, pair: PhotoPair, front_image: Image.Image, side_image: Image.Image | None, *,
@@ -331,8 +328,8 @@ def photo_texture(face: FaceModel, pair: PhotoPair, front_image: Image.Image, si
 
     from .targets import eye_separation
 
-    front_weight = photo_weight(front_mask, front_image)
-    side_weight = None if side_image is None else photo_weight(side_mask, side_image)
+    front_weight = photo_weight(front_mask)
+    side_weight = None if side_image is None else photo_weight(side_mask)
     tolerance = 0.05 * eye_separation(face)
     front = _Photo(face, front_image, front_weight, pair.front_camera_pose, pair.front)
     side = None if side_image is None else _Photo(face, side_image, side_weight, pair.side_camera_pose, pair.side)
@@ -363,8 +360,8 @@ def photo_texture(face: FaceModel, pair: PhotoPair, front_image: Image.Image, si
             w_mirror = w_mirror * (w_side < 0.05)
             views += [(side_rgb, w_side, normals), (mirror_rgb, w_mirror, normals * mirror)]
         # Where no photo sees the head: the part's own albedo (its texture, or its colour), brought
-        # to the photos' colour by one gain a channel measured where the photos do see it; it
-        # enters the blend with a small constant weight, so photo and albedo meet without an edge.
+        # to the photos' colour where they see it and near there (matched_albedo); it enters the
+        # blend with a small constant weight, so photo and albedo meet without an edge.
         fallback = np.tile(np.asarray(part.color[:3], float) * 255, (len(points), 1))
         if part.texture is not None and part.uv is not None:
             old_uv_faces = part.uv_faces if part.uv_faces is not None else part.faces

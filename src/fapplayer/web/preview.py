@@ -13,10 +13,11 @@ browser moves the head itself while the point moves, and the next fit corrects i
   displacement at all (none along the camera's axis). Both come from the photo pair's own
   projections (`PhotoPair.front`, `.side`), differentiated numerically, so they hold for any
   camera the fit uses.
-- **Photo coordinates**: every vertex's pixel on each photo; the page textures the skin by them
-  as `fit.texture.photo_texture` samples its atlas (front weight n_z^2, side the rest, each
-  photo's face mask, the head's own albedo, matched in colour, where no photo sees it). Between
-  vertices the page interpolates them linearly, which is exact for an orthographic pair.
+- **Photo coordinates**: every vertex's pixel on each photo; the page textures the skin by them,
+  an approximation of `fit.texture.photo_texture` drawn at every refit (front weight n_z^2, side
+  the rest, each photo's face mask, the head's own albedo by one gain a channel where no photo
+  sees it; no shading removal, no test of which photo sees which vertex). Between vertices the
+  page interpolates them linearly, which is exact for an orthographic pair.
 
 `pack` is the wire format: b"FAPP", a little-endian uint32 header length, the header as JSON
 (it lists each array's name, dtype, shape and byte offset), then the arrays, each 4-byte aligned.
@@ -203,14 +204,13 @@ def fit_preview(top: Topology, fitted: PhotoFit, points: Mapping[str, Mapping[st
     header = {"generation": generation, "seconds": round(seconds, 2), "points": points, "landed": landed,
               "feature_point_ids": ids, "side_from": side_from,
               "controls": controls, "measured": fitted.measured, "from_prior": fitted.from_prior,
-              "warnings": list(dict.fromkeys(fitted.warnings)), "albedo_gain": albedo_gain(top, fitted, images),
-              "shape_change": getattr(fitted.fit, "shape_change", None)}
+              "warnings": list(dict.fromkeys(fitted.warnings)), "albedo_gain": albedo_gain(top, fitted, images)}
     return pack(header, arrays)
 
 
 def albedo_gain(top: Topology, fitted: PhotoFit, images: Mapping[str, object]) -> list[float]:
-    """Per channel, the photos' colour over the head's own albedo where the photos see the skin
-    (photo_texture's colour match of its fallback, measured at the vertices)."""
+    """Per channel, the front photo's mean colour over the head's own albedo where the photo sees
+    the skin (at the vertices): the page's stand-in for photo_texture's finer colour match."""
     face = fitted.face
     seen_photo, seen_albedo = [], []
     for name in top.names:
@@ -221,8 +221,8 @@ def albedo_gain(top: Topology, fitted: PhotoFit, images: Mapping[str, object]) -
         points = part.vertices[split.vertex_index]
         facing = np.clip(part.vertex_normals()[split.vertex_index, 2], 0, None) ** 2
         front = _pixels(images["front"], fitted.pair.front(points))
-        albedo = np.asarray(part.texture.convert("RGB"), float)
-        h, w = albedo.shape[:2]
+        albedo = part.texture if part.texture.mode == "RGB" else part.texture.convert("RGB")
+        w, h = albedo.size
         own = _pixels(albedo, np.stack([split.uv[:, 0] * w, (1 - split.uv[:, 1]) * h], axis=1))
         take = (facing > 0.5) & front[1]
         seen_photo.append(front[0][take])
@@ -234,9 +234,11 @@ def albedo_gain(top: Topology, fitted: PhotoFit, images: Mapping[str, object]) -
 
 
 def _pixels(image, uv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Nearest colours of an image (PIL or array) at pixel positions (n, 2), and which fell inside."""
-    a = np.asarray(image.convert("RGB") if hasattr(image, "convert") else image, float)
+    """Nearest colours (float) of an RGB PIL image at pixel positions (n, 2), and which fell inside."""
+    # Only the pixels asked for are converted: the whole of a 12-megapixel photo in float took
+    # 0.6 s on every refit of the page.
+    a = np.asarray(image if image.mode == "RGB" else image.convert("RGB"))
     h, w = a.shape[:2]
     col, row = np.floor(uv[:, 0]).astype(np.int64), np.floor(uv[:, 1]).astype(np.int64)
     inside = (col >= 0) & (col < w) & (row >= 0) & (row < h)
-    return a[row.clip(0, h - 1), col.clip(0, w - 1)], inside
+    return a[row.clip(0, h - 1), col.clip(0, w - 1)].astype(float), inside

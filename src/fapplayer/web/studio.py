@@ -74,7 +74,7 @@ class Photo:
         from ..fit.texture import photo_weight
 
         size = self.image.size
-        weight = photo_weight(self.mask, self.image)
+        weight = photo_weight(self.mask)
         if weight is None:
             image = Image.new("L", size, 255)
         else:
@@ -264,7 +264,8 @@ class Studio:
             textured = photo_texture(fitted.face, fitted.pair, photos.front_image, photos.side_image,
                                      front_mask=self.photos["front"].mask,  # the page's points move no mesh landmark
                                      side_mask=photos.side_silhouette)
-            paths = self.outputs.write(textured, {view: placed[view].as_json() for view in self.outputs.points})
+            paths = self.outputs.write(textured, {view: placed[view].as_json() for view in self.outputs.points},
+                                       photos.inputs())
             written = [str(p) for p in paths]
             mesh = paths[0]
             self.saved_glb = mesh.read_bytes() if mesh.suffix.lower() == ".glb" else None

@@ -7,9 +7,10 @@
 //   the page adds influence x move to the fitted vertices while the point moves. On release the
 //   points go to the server, which fits them again (identity and DFFD, fit/photos.py), and the
 //   page takes that fit when it comes: the approximation never stands for long.
-// - The skin is textured by projecting the photos onto it, weighted as fit.texture.photo_texture
-//   weighs its atlas (front n_z^2, side the rest, each photo's face mask, the head's own albedo in
-//   the photos' colour where neither sees it). Save writes the head textured by photo_texture itself.
+// - The skin is textured by projecting the photos onto it, an approximation of
+//   fit.texture.photo_texture's blend (front n_z^2, side the rest, each photo's face mask, the
+//   head's own albedo in the photos' colour where neither sees it; no shading removal, no test of
+//   which photo sees which vertex). Save writes the head textured by photo_texture itself.
 // - Each photo shows, besides its points, where the fitted head's point falls (a pink cross, a
 //   dashed line to the point when they differ): what the fit could not reach. With "head's
 //   points" on, the points no photo measured show where the fit put them; dragging one onto the
@@ -381,8 +382,9 @@ void main() {
   if (base.a < 0.35) discard;
   vec3 colour = base.rgb;
   if (photo > 0.5) {
-    // photo_texture's blend: the front photo where the surface faces it (n_z^2), the side photo
-    // the rest, each inside its face mask; the head's own albedo, in the photos' colour, beneath.
+    // photo_texture's blend, approximately: the front photo where the surface faces it (n_z^2),
+    // the side photo the rest, each inside its face mask; the head's own albedo, in the photos'
+    // colour, beneath.
     vec3 n = normalize(vNormal);
     float f = max(n.z, 0.0);
     f *= f;
