@@ -149,4 +149,4 @@ def test_a_signal_during_export_leaves_nothing(tmp_path):
             proc.wait()
     assert proc.returncode == 128 + signal.SIGTERM and err.strip() == "error: stopped by SIGTERM", err
     # neither the .glb nor the audio's copy nor a partial file, nor the folder made for them
-    assert not out.exists() or os.listdir(out) == []
+    assert not out.exists()

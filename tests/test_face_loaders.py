@@ -108,6 +108,31 @@ def test_an_fdp_is_not_written_over_one_another_mesh_still_needs(tmp_path):
     load_face(tmp_path / "a.glb", tmp_path / "shared.fdp.json")
 
 
+def test_every_file_of_a_face_is_an_input_even_two_of_one_name(tmp_path):
+    """Two textures called me_0.png in two folders are two inputs: no output may be either."""
+    from fapplayer.errors import OutputError
+    from fapplayer.files import check_outputs
+
+    face = _two_part_face()
+    face.sources = [("mesh", tmp_path / "me.obj"), ("texture me_0.png", tmp_path / "me_0.png"),
+                    ("texture me_0.png", tmp_path / "sub" / "me_0.png")]
+    assert sorted(map(str, face.input_files().values())) == sorted(str(p) for _, p in face.sources)
+    for path in (tmp_path / "me_0.png", tmp_path / "sub" / "me_0.png"):
+        with pytest.raises(OutputError, match="texture me_0.png"):
+            check_outputs({"-o": path}, face.input_files())
+
+
+def test_an_export_does_not_write_over_the_face_it_was_loaded_from(tmp_path):
+    from fapplayer.errors import OutputError
+    from fapplayer.export.animation import export_face
+
+    mesh, fdp = write_face(_two_part_face(), tmp_path / "me.glb")
+    before = mesh.read_bytes()
+    with pytest.raises(OutputError, match="the face's mesh"):
+        export_face(mesh, face=load_face(mesh, fdp))
+    assert mesh.read_bytes() == before
+
+
 def test_glb_round_trip_splits_seams_and_renumbers(tmp_path):
     face = _two_part_face()
     mesh, fdp = write_face(face, tmp_path / "two.glb")

@@ -146,4 +146,5 @@ def test_fit_never_writes_over_another_fits_fdp_or_buffers(obj_face, tmp_path, c
         assert main(["fit", str(targets), "--face", str(obj_face), "-o", str(out / f"{name}.gltf")]) == 0
     capsys.readouterr()
     a = load_face(out / "a.gltf")
+    assert any(what.startswith("buffer") for what, _ in a.sources)
     assert all(p.name.startswith("a_") for what, p in a.sources if what.startswith("buffer"))

@@ -52,7 +52,7 @@ def _play_into(folder: Path, capsys) -> None:
 
 def test_files_shaped_like_partials_are_the_users_and_stay(tmp_path, capsys):
     user = [".notes.partial-2023-12", ".thesis.partial-1999-2.docx", ".cache.partial-2024-1",
-            ".out.partial-1-0.mp4", ".out.partial-0badf00d-99999999-0123456789abcdef.mp4"]  # a wrong check
+            ".out.partial-1-0.mp4", ".out.partial-0badf00d-99999999-0123456789abcdef012345.mp4"]  # a partial's shape, a wrong check
     for name in user:
         (tmp_path / name).write_text("the user's own")
     _play_into(tmp_path, capsys)

@@ -108,7 +108,7 @@ sys.exit(main())
 
 def test_a_stop_in_a_finaliser_prints_no_traceback():
     proc = subprocess.run([sys.executable, "-c", IN_A_FINALISER], env=source_env(), capture_output=True, text=True,
-                          timeout=120)
+                          stdin=subprocess.DEVNULL, timeout=120)
     assert proc.returncode == 128 + signal.SIGTERM, proc.stderr
     assert proc.stderr == "error: stopped by SIGTERM\n"
 

@@ -52,16 +52,11 @@ def face_from_args(mesh: str | None, fdp: str | None):
 
 def face_inputs(mesh: str | None, fdp: str | None) -> dict[str, str | None]:
     """The files --face MESH (+ --fdp FDP, or the FDP found beside the mesh) reads, for check_outputs
-    before the face is loaded (`loaded_face_inputs` has the rest: its MTL, textures, buffers)."""
+    before the face is loaded (FaceModel.input_files has the rest: its MTL, textures, buffers)."""
     from ..face.io.load import fdp_beside
 
     beside = fdp_beside(mesh) if mesh is not None and fdp is None else None
     return {"--face": mesh, "--fdp": fdp if fdp is not None else beside}
-
-
-def loaded_face_inputs(face) -> dict[str, object]:
-    """Every file a loaded face was read from (FaceModel.sources), for check_outputs."""
-    return {f"--face's {what}": path for what, path in face.sources}
 
 
 def parse_expression(text: str) -> tuple[int, float]:

@@ -11,7 +11,7 @@ import sys
 
 from ..errors import FaceFormatError, FapplayerError
 from ..options import check_fps, parse_color, parse_size, parse_values
-from .args import batch_items, face_from_args, face_inputs, loaded_face_inputs, parse_expression, read_text_argument
+from .args import batch_items, face_from_args, face_inputs, parse_expression, read_text_argument
 
 #: Seconds a save of the `fit --interactive` page may take to unwind after Ctrl-C (within the
 #: command's stop deadline, cli.STOP_DEADLINES): its partial files go before the process ends.
@@ -61,8 +61,7 @@ def play(args: argparse.Namespace) -> int:
     check_outputs({"-o": args.output}, {"STREAM": args.stream, "--audio": args.audio,
                                         **face_inputs(args.face, args.fdp)})
     size, background = parse_size(args.size), parse_color(args.background)
-    face = face_from_args(args.face, args.fdp)
-    check_outputs({"-o": args.output}, loaded_face_inputs(face))  # its MTL, textures, buffers too
+    face = face_from_args(args.face, args.fdp)  # play checks its files against the output
     result = player.play(args.stream, args.output, face=face, audio=args.audio, size=size, view=args.view,
                          background=background, backend=args.backend, fps=args.fps,
                          progress=False if args.quiet else None, max_seconds=args.max_seconds,
@@ -111,7 +110,7 @@ def sheet(args: argparse.Namespace) -> int:
 
     check_outputs({"-o": args.output}, {"--stream": args.stream, **face_inputs(args.face, args.fdp)})
     face = face_from_args(args.face, args.fdp)
-    check_outputs({"-o": args.output}, loaded_face_inputs(face))
+    check_outputs({"-o": args.output}, face.input_files())
     if args.fap is not None:
         cells = sheet.sweep_cells(args.fap, parse_values(args.values or "0,256,512,1024"))
         title = f"FAP {args.fap} sweep"
@@ -190,7 +189,7 @@ def fit(args: argparse.Namespace) -> int:
         raise FapplayerError("--interactive adjusts points on photos: give --front PHOTO (and --side PHOTO), "
                              "not TARGETS.json")
     face = load_face(args.face, args.fdp) if args.face else default_face()
-    check_outputs(outputs.files(), loaded_face_inputs(face))
+    check_outputs(outputs.files(), face.input_files())
     notes = list(face.warnings)
     # The built-in head has identity modes: the fit finds the person's shape before DFFD.
     modes = None
@@ -332,7 +331,7 @@ def say(args: argparse.Namespace) -> int:
     if args.voice is not None:  # None: chosen for the text's script
         check_voice(args.voice)  # before the library sees it: it opens any path as a voice file
     face = face_from_args(args.face, args.fdp)
-    check_outputs(outputs, loaded_face_inputs(face))  # its MTL, textures, buffers too
+    check_outputs(outputs, face.input_files())  # its MTL, textures, buffers too
     output = Path(args.output)
     with ExitStack() as keep:
         # One transaction: --wav and --fap are written to partial names first and moved into

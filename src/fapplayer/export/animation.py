@@ -176,7 +176,8 @@ def export_animation(stream: FapStream | str | os.PathLike, output: str | os.Pat
     out = Path(output)
     placed = audio_beside(out, audio) if audio is not None else None  # where the file's sound is
     copy = audio_copy(out, audio) if audio is not None else None
-    check_outputs({"-o": out, "the audio copy": copy}, {"STREAM": source, "--audio": audio})
+    check_outputs({"-o": out, "the audio copy": copy},
+                  {"STREAM": source, "--audio": audio, **_face_files(face, animator, rig)})
     stream = as_stream(stream)
     if stream.n_frames == 0:
         raise FapplayerError("the stream has no frames", source)
@@ -209,13 +210,19 @@ def export_animation(stream: FapStream | str | os.PathLike, output: str | os.Pat
                         sum(t["kind"] == "residual" for t in targets))
 
 
+def _face_files(face: FaceModel | None, animator: Animator | None, rig: LinearRig | None) -> dict[str, object]:
+    """The files the face to export was read from (none for the built-in head): no output writes over them."""
+    given = rig.animator.face if rig is not None else animator.face if animator is not None else face
+    return given.input_files() if given is not None else {}
+
+
 def export_face(output: str | os.PathLike, *, face: FaceModel | None = None, animator: Animator | None = None,
                 rig: LinearRig | None = None) -> ExportResult:
     """Write the rigged face alone, its FAP morph basis at rest and no animation (`fapplayer export --face-only`)."""
     from ..files import atomic_path, check_outputs
 
     out = Path(output)
-    check_outputs({"-o": out})
+    check_outputs({"-o": out}, _face_files(face, animator, rig))
     rig = rig or rig_for(face, animator)
     data, extras = _glb(rig, None, None, blender=False, audio=None)
     with atomic_path(out) as tmp:

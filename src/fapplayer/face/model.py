@@ -112,6 +112,15 @@ class FaceModel:
     sources: list = field(default_factory=list)
     absent: list = field(default_factory=list)
 
+    def input_files(self) -> dict[str, object]:
+        """Every file the face was read from (`sources`), by what it is to the user, for
+        files.check_outputs: one entry a file, even for two textures of one name in two folders."""
+        out: dict[str, object] = {}
+        for what, path in self.sources:
+            key = f"the face's {what.removeprefix('the ')}"
+            out[key if key not in out else f"{key} ({path})"] = path
+        return out
+
     def feature_point(self, fp_id: str) -> np.ndarray:
         """Neutral position of feature point `fp_id` ("3.5")."""
         return self.feature_points[fp_id].position

@@ -152,7 +152,7 @@ def play(
         face = animator.face
     if face is None:
         face = renderer.face if renderer is not None else default_face()
-    check_outputs({"the output": output}, {**inputs, **{f"the face's {w}": p for w, p in face.sources}})
+    check_outputs({"the output": output}, {**inputs, **face.input_files()})
     out_fps, counts = frame_plan(stream, fps)
     check_length(stream, int(counts.sum()) / out_fps, max_seconds)
     if interpolate:  # stream.timing: the values between frames, each output frame posed

@@ -212,7 +212,7 @@ def render_sheet(cells: Sequence[SheetCell] | StreamFrames, output: str | os.Pat
     if Path(output).suffix.lower() != ".png":
         raise FapplayerError("a sheet is written as .png", output)
     face = render_options.get("face")
-    check_outputs({"the sheet": output}, {f"the face's {w}": p for w, p in (face.sources if face is not None else [])})
+    check_outputs({"the sheet": output}, face.input_files() if face is not None else {})
     layout(len(cells.picks) if isinstance(cells, StreamFrames) else len(cells), columns,
            render_options.get("size", (200, 240)))  # before rendering: a bad layout fails fast
     images, warnings = render_cells(cells, **render_options)
