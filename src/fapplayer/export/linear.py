@@ -232,29 +232,29 @@ class LinearRig:
 
     def fit(self, parts, time: float = 0.0) -> FrameFit:
         """The joints and weights that reproduce a pose's `parts` best (module docstring)."""
-        return self.fit_and_miss(parts, time)[0]
+        return self._solve(parts, time)[0]
 
     def fit_and_miss(self, parts, time: float = 0.0) -> tuple[FrameFit, np.ndarray]:
         """The fit of a pose's `parts` and what its morphs miss, (n, 3) in the rest frame: the
         morph a vertex would need on top of the weighted targets to land on the pose. A vertex
         is played at most that far from the pose (skinning blends rotations with weights
         summing to 1, which never lengthens a vector)."""
+        fit, residual = self._solve(parts, time)
+        miss = residual - self.targets @ fit.weights if self.n_targets else residual
+        return fit, miss.reshape(-1, 3)
+
+    def _solve(self, parts, time: float) -> tuple[FrameFit, np.ndarray]:
+        """The fit, and the unskinned pose less the rest (3n,) it was fitted to."""
         y = self.stacked(parts)
         joints = self.joint_matrices(y)
         residual = (self.unskin(y, joints) - self.rest).ravel()
         if not self.n_targets:
-            return FrameFit(joints, np.zeros(0), time), residual.reshape(-1, 3)
+            return FrameFit(joints, np.zeros(0), time), residual
         from scipy.linalg import cho_solve
 
         if self.normal_factor is None:
             self.prepare()
-        weights = cho_solve(self.normal_factor, self.targets.T @ residual)
-        return FrameFit(joints, weights, time), (residual - self.targets @ weights).reshape(-1, 3)
-
-    def fits(self, stream) -> Iterator[FrameFit]:
-        """One FrameFit per frame of `stream` (the Animator's held values, fill options, FAP 1/2)."""
-        for fit, _ in self.fits_and_misses(stream):
-            yield fit
+        return FrameFit(joints, cho_solve(self.normal_factor, self.targets.T @ residual), time), residual
 
     def fits_and_misses(self, stream) -> Iterator[tuple[FrameFit, np.ndarray]]:
         """`fit_and_miss` of every frame of `stream`."""
