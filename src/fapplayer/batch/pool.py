@@ -20,7 +20,7 @@ from multiprocessing.connection import wait
 from ..cores import run_on_cores, worker_cores
 from ..errors import FapplayerError
 from ..partials import remove_stale_partials_of
-from ..stopping import die_with_parent
+from ..stopping import add_cleanup, die_with_parent, remove_cleanup
 from .worker import Job
 
 #: The name of a worker process (multiprocessing gives it to the spawned process as it starts).
@@ -33,8 +33,11 @@ UNGUARDED_HINT = ("the batch's worker processes could not start: the script that
 #: Times a job is started before a worker death fails it.
 ATTEMPTS = 2
 #: Seconds a stopped worker gets to clean up (its writer removes its partial file) before it is
-#: signalled again, and then before it is killed.
-STOP_AGAIN, STOP_GRACE = 1.0, 10.0
+#: signalled again, and then before it is killed: together well inside a batch's stop deadline
+#: (cli.STOP_DEADLINES), so that the kill and the partials' removal still come before it.
+STOP_AGAIN, STOP_GRACE = 1.0, 2.5
+#: Seconds a worker told the batch is done gets to end before it is stopped.
+END_WAIT = 10.0
 
 
 def starting_worker() -> bool:
@@ -129,6 +132,13 @@ class LocalPool:
         for job in jobs:
             queues.setdefault(job.face_key, deque()).append(job)
         workers: list[_Worker] = []
+
+        def at_hard_stop() -> None:  # the stop deadline passed first: the workers and their partials go still
+            for w in workers:
+                w.kill_group()
+                w.remove_partials()
+
+        add_cleanup(at_hard_stop)
         try:
             n = min(self.processes, len(jobs))
             cores = worker_cores(n, self.threads or 1) or [None] * n
@@ -149,9 +159,10 @@ class LocalPool:
             for w in workers:
                 w.conn.send(None)
             for w in workers:
-                w.process.join(STOP_GRACE)
+                w.process.join(END_WAIT)
         finally:
             self._stop(workers)
+            remove_cleanup(at_hard_stop)
 
     @staticmethod
     def _next(queues: OrderedDict, face_key) -> Job:
