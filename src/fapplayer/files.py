@@ -128,7 +128,8 @@ _GROUP: ContextVar[list | None] = ContextVar("fapplayer_one_commit", default=Non
 
 @contextmanager
 def one_commit() -> Iterator[None]:
-    """Within the block, every `atomic_path` file moves into place at its end, all of them or none.
+    """Within the block, every `atomic_path` file moves into place at its end: after a stop or a
+    failure inside the block, none does (a rename that fails half way leaves the ones before it).
 
     A set of files that only make sense together (a mesh, its textures and its FDP; a fitted head
     and the points it was fitted to) must not be left half new after a stop or a full disk: a new

@@ -106,7 +106,8 @@ def _alive(pid: int) -> bool:
 
 
 def _locked(path: str, folder: bool) -> bool | None:
-    """Whether another process holds the lock on `path` (None: cannot tell); when it is free we keep it while deciding."""
+    """Whether another process holds the lock on `path` (None: cannot tell); a free lock is
+    released again at once (what follows is decided on the partial's name and age)."""
     import fcntl
 
     try:

@@ -282,7 +282,7 @@ class _Measured:
 
     # -- the fit
     def solve(self, sigma0: float):
-        """(w, s, R, t, rho, side view, profile rim) after the rounds."""
+        """((w, s, R, t), rho, side view, profile rim) after the rounds."""
         from .identity import solve_rows
 
         state = view = None

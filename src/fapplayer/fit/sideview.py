@@ -59,10 +59,6 @@ class SideView:
         """(n, 2) profile coordinates m of orthographic side pixels: `pixels`'s inverse."""
         return (np.asarray(pixels, float).reshape(-1, 2) - self.offset) @ self.turn() / self.a
 
-    def normal_back(self, normals: np.ndarray) -> np.ndarray:
-        """(n, 2) directions in profile coordinates of directions (n, 2) on the side photo."""
-        return np.asarray(normals, float).reshape(-1, 2) @ self.turn()
-
 
 def similarity_2d(source: np.ndarray, target: np.ndarray, weights: np.ndarray | None = None, *,
                   turn: bool = True) -> tuple[float, float, np.ndarray]:
